@@ -1,0 +1,104 @@
+"""The path cost over a whole swarm, as named terms.
+
+A particle is ``K`` intermediate waypoints ``(K, 2)``; its path is start,
+waypoints, goal. The cost is::
+
+    total = length + collision + bounds
+    collision = penalty * (length inside inflated obstacles) + infeasible_offset * [that length > 0]
+    bounds    = penalty * (length outside the world shrunk by the clearance)
+
+The length-proportional part pulls colliding paths out smoothly; the offset
+makes every collision-free path cheaper than every colliding one of similar
+length, so the global best ends collision-free rather than a hair inside a
+corner (an exact penalty alone leaves it on either side of the edge).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Protocol
+
+import numpy as np
+
+from .geometry import CONTACT_TOLERANCE, interior_length, outside_length, segment_lengths
+from .scenario import Scenario
+
+__all__ = ["CostTerms", "SwarmCost", "PathCost", "make_cost"]
+
+
+@dataclass(frozen=True)
+class CostTerms:
+    """Per-particle cost terms, each ``(n,)``."""
+
+    length: np.ndarray
+    collision: np.ndarray
+    bounds: np.ndarray
+
+    @property
+    def total(self) -> np.ndarray:
+        return self.length + self.collision + self.bounds
+
+    @property
+    def collision_free(self) -> np.ndarray:
+        return (self.collision == 0) & (self.bounds == 0)
+
+    @classmethod
+    def names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(cls))
+
+    def as_dict(self) -> dict[str, np.ndarray]:
+        return {name: getattr(self, name) for name in self.names()}
+
+    def take(self, index: np.ndarray | int) -> "CostTerms":
+        return CostTerms(**{k: v[index] for k, v in self.as_dict().items()})
+
+
+class SwarmCost(Protocol):
+    """What the PSO core needs from a cost: paths to show and terms to minimize."""
+
+    def paths(self, positions: np.ndarray) -> np.ndarray:
+        """The polylines ``(n, P, 2)`` that particles ``(n, K, 2)`` stand for."""
+
+    def __call__(self, positions: np.ndarray) -> CostTerms:
+        """Cost terms of particles ``(n, K, 2)``."""
+
+
+class PathCost:
+    """Continuous waypoints joined by straight segments."""
+
+    def __init__(self, scenario: Scenario):
+        self.start = np.asarray(scenario.start, dtype=float)
+        self.goal = np.asarray(scenario.goal, dtype=float)
+        self.rects = scenario.obstacle_bounds(inflated=True)
+        self.box = scenario.free_box()
+        self.penalty = scenario.pso.penalty
+        self.infeasible_offset = scenario.pso.infeasible_offset
+
+    def paths(self, positions: np.ndarray) -> np.ndarray:
+        n = positions.shape[0]
+        ends = np.broadcast_to(self.start, (n, 1, 2)), np.broadcast_to(self.goal, (n, 1, 2))
+        return np.concatenate([ends[0], positions, ends[1]], axis=1)
+
+    def __call__(self, positions: np.ndarray) -> CostTerms:
+        paths = self.paths(positions)
+        a, b = paths[:, :-1], paths[:, 1:]
+        inside = interior_length(a, b, self.rects).sum(axis=(-1, -2))
+        outside = outside_length(a, b, self.box).sum(axis=-1)
+        return CostTerms(
+            length=segment_lengths(paths).sum(axis=-1),
+            collision=self._violation(inside),
+            bounds=self._violation(outside),
+        )
+
+    def _violation(self, length: np.ndarray) -> np.ndarray:
+        violated = length > CONTACT_TOLERANCE
+        return np.where(violated, self.penalty * length + self.infeasible_offset, 0.0)
+
+
+def make_cost(scenario: Scenario) -> SwarmCost:
+    """The cost for the scenario's mode."""
+    if scenario.pso.mode == "cells":
+        from .cells import CellPathCost
+
+        return CellPathCost(scenario)
+    return PathCost(scenario)

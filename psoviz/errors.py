@@ -1,0 +1,38 @@
+"""One error tree for psoviz.
+
+Every error a user can cause derives from :class:`PsovizError` and carries a
+message that stands on its own as one line. The CLI maps each kind to an exit
+code; library callers can catch either the psoviz kind or the builtin base.
+"""
+
+from __future__ import annotations
+
+
+class PsovizError(Exception):
+    """Base of every error psoviz raises on purpose."""
+
+    exit_code = 1
+
+
+class ScenarioError(PsovizError, ValueError):
+    """A scenario file is missing, unreadable or invalid."""
+
+    exit_code = 2
+
+
+class InputError(PsovizError, ValueError):
+    """A command-line or API argument is invalid (bad option, unreadable file)."""
+
+    exit_code = 2
+
+
+class RecordingError(PsovizError, OSError):
+    """A recording cannot be written, read or is not a psoviz recording."""
+
+    exit_code = 2
+
+
+class NoPathError(PsovizError):
+    """No collision-free path exists, or PSO found none."""
+
+    exit_code = 3

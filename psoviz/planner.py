@@ -1,0 +1,278 @@
+"""``plan()``: run PSO on a scenario, feed every iteration to observers, judge the result.
+
+Observers are the only way out of the loop: recorders, a progress bar or a
+user's function all receive the same immutable :class:`~psoviz.pso.SwarmState`
+snapshots. A run is a pure function of (scenario, seed, psoviz version).
+"""
+
+from __future__ import annotations
+
+import platform
+import time
+from dataclasses import dataclass, replace
+from typing import Any, Callable, Iterable, Protocol, runtime_checkable
+
+import numpy as np
+
+from . import pso
+from ._version import __version__
+from .cost import SwarmCost, make_cost
+from .errors import PsovizError, RecordingError
+from .geometry import CONTACT_TOLERANCE, path_clearance, path_collision_length, path_smoothness, polyline_length
+from .reference import Optimum, optimum_for
+from .scenario import Scenario
+
+__all__ = ["Observer", "RunInfo", "Result", "plan", "versions"]
+
+
+def versions() -> dict[str, str]:
+    """The versions that, with scenario and seed, determine a run."""
+    return {"psoviz": __version__, "numpy": np.__version__, "python": platform.python_version()}
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """What observers learn when a run opens."""
+
+    scenario: Scenario  # resolved: CLI overrides and the seed applied
+    seed: int
+    optimum: Optimum
+    cost: SwarmCost  # turns particle positions into the paths they stand for
+    versions: dict[str, str]
+
+
+@dataclass(frozen=True)
+class Result:
+    """The outcome of a run."""
+
+    scenario: Scenario
+    seed: int
+    path: np.ndarray  # (P, 2) the global best's path, start to goal
+    path_length: float
+    cost: float  # the global best's total cost
+    collision_free: bool  # verified exactly on ``path``
+    collision_length: float  # length of ``path`` inside obstacles
+    out_of_bounds_length: float
+    smoothness: float  # OMPL's definition; 0 is a straight line
+    clearance: float  # minimum distance to obstacles and border (OMPL's clearance)
+    optimum: Optimum
+    iterations: int  # iterations run (0 is the initial swarm)
+    stop_reason: str  # "iteration limit", "converged" or "interrupted"
+    seconds: float  # wall time: reported, never recorded
+    final_state: pso.SwarmState
+    first_feasible_iteration: int | None  # when the global best first became collision-free
+
+    @property
+    def interrupted(self) -> bool:
+        return self.stop_reason == "interrupted"
+
+    @property
+    def optimal_length(self) -> float:
+        return self.optimum.length
+
+    @property
+    def gap_percent(self) -> float:
+        if not self.optimum.reachable or not self.collision_free:
+            return float("nan")
+        return (self.path_length / self.optimum.length - 1.0) * 100.0
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data for JSON (NaN and inf become None)."""
+
+        def number(x: float) -> float | None:
+            return float(x) if np.isfinite(x) else None
+
+        s = self.scenario
+        return {
+            "scenario": s.name,
+            "seed": self.seed,
+            "mode": s.pso.mode,
+            "particles": s.pso.particles,
+            "waypoints": s.pso.waypoints,
+            "iterations": self.iterations,
+            "stop_reason": self.stop_reason,
+            "path_length": number(self.path_length),
+            "optimal_length": number(self.optimum.length),
+            "optimum_method": self.optimum.method,
+            "gap_percent": number(self.gap_percent),
+            "collision_free": self.collision_free,
+            "cost": number(self.cost),
+            "smoothness": number(self.smoothness),
+            "clearance": number(self.clearance),
+            "first_feasible_iteration": self.first_feasible_iteration,
+            "path": self.path.tolist(),
+            "optimal_path": self.optimum.path.tolist(),
+            "seconds": round(self.seconds, 4),
+            "versions": versions(),
+        }
+
+
+@runtime_checkable
+class Observer(Protocol):
+    """A sink for a run's snapshots. ``close`` must be safe to call twice."""
+
+    def open(self, run: RunInfo) -> None: ...
+
+    def write(self, state: pso.SwarmState) -> None: ...
+
+    def close(self, result: Result | None) -> None:
+        """``result`` is None when the run failed; ``result.interrupted`` when it was stopped."""
+
+
+class _Callback:
+    """Adapts a plain function of a snapshot into an observer."""
+
+    def __init__(self, function: Callable[[pso.SwarmState], Any]):
+        self.function = function
+
+    def open(self, run: RunInfo) -> None:
+        pass
+
+    def write(self, state: pso.SwarmState) -> None:
+        self.function(state)
+
+    def close(self, result: Result | None) -> None:
+        pass
+
+
+def _as_observer(item: Observer | Callable[[pso.SwarmState], Any]) -> Observer:
+    if isinstance(item, Observer):
+        return item
+    if callable(item):
+        return _Callback(item)
+    raise TypeError(f"observer {item!r} is neither an Observer nor a callable")
+
+
+def _resample(path: np.ndarray, count: int) -> np.ndarray:
+    """``count`` points spread evenly along a polyline's arc length (ends excluded)."""
+    legs = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    cumulative = np.concatenate([[0.0], np.cumsum(legs)])
+    at = np.arange(1, count + 1) / (count + 1) * cumulative[-1]
+    return np.stack([np.interp(at, cumulative, path[:, d]) for d in (0, 1)], axis=1)
+
+
+def plan(
+    scenario: Scenario,
+    seed: int | None = None,
+    observers: Iterable[Observer | Callable[[pso.SwarmState], Any]] = (),
+    optimum: Optimum | None = None,
+) -> Result:
+    """Plan a path with PSO; every iteration goes to each observer in order.
+
+    ``seed`` overrides the scenario's ``pso.seed``. Ctrl-C (KeyboardInterrupt)
+    ends the run early: observers are closed with the partial result, whose
+    ``stop_reason`` is ``"interrupted"``. An observer that raises stops the run
+    with :class:`~psoviz.errors.RecordingError`.
+    """
+    if seed is not None:
+        scenario = scenario.with_pso(seed=seed)
+    settings = scenario.pso
+    cost = make_cost(scenario)
+    optimum = optimum if optimum is not None else optimum_for(scenario)
+    bounds = scenario.free_box()
+    rng = np.random.default_rng(settings.seed)
+    sinks = [_as_observer(o) for o in observers]
+    info = RunInfo(scenario=scenario, seed=settings.seed, optimum=optimum, cost=cost, versions=versions())
+
+    began = time.perf_counter()
+    opened: list[Observer] = []
+    state: pso.SwarmState | None = None
+    first_feasible: int | None = None
+    reason: str | None = None
+    try:
+        for sink in sinks:
+            _call(sink, "open", info)
+            opened.append(sink)
+        seeds = None
+        if settings.init == "expert" and optimum.reachable:
+            seeds = _resample(optimum.path, settings.waypoints)[None]
+        state = pso.initialize(settings, cost, bounds, scenario.start, scenario.goal, rng, seeds)
+        while True:
+            if first_feasible is None and state.terms.collision_free[state.gbest_index]:
+                first_feasible = state.iteration
+            reason = pso.stop_reason(state, settings)
+            if reason is not None:
+                state = replace(state, events=state.events + (f"stop: {reason}",))
+            for sink in sinks:
+                _call(sink, "write", state)
+            if reason is not None:
+                break
+            state = pso.step(state, settings, cost, bounds, rng)
+    except KeyboardInterrupt:
+        reason = "interrupted"
+    except BaseException:
+        for sink in opened:
+            _close_quietly(sink, None)
+        raise
+    if state is None:
+        for sink in opened:
+            _close_quietly(sink, None)
+        raise KeyboardInterrupt
+    result = _judge(scenario, cost, optimum, state, reason or "interrupted", time.perf_counter() - began, first_feasible)
+    errors = []
+    for sink in opened:
+        try:
+            sink.close(result)
+        except Exception as exc:  # noqa: BLE001 - every sink gets closed, the first error is reported
+            errors.append(_describe(sink, "close", exc))
+    if errors:
+        raise RecordingError(errors[0])
+    return result
+
+
+def _describe(sink: Observer, stage: str, exc: BaseException) -> str:
+    if isinstance(exc, PsovizError):
+        return str(exc)
+    return f"{type(sink).__name__}.{stage} failed: {exc}"
+
+
+def _call(sink: Observer, stage: str, argument: Any) -> None:
+    try:
+        getattr(sink, stage)(argument)
+    except (KeyboardInterrupt, PsovizError):
+        raise
+    except Exception as exc:  # a recorder's fault stops the run with its own words
+        raise RecordingError(_describe(sink, stage, exc)) from exc
+
+
+def _close_quietly(sink: Observer, result: Result | None) -> None:
+    try:
+        sink.close(result)
+    except Exception:  # noqa: BLE001 - already failing; the first error is the one to report
+        pass
+
+
+def _judge(
+    scenario: Scenario,
+    cost: SwarmCost,
+    optimum: Optimum,
+    state: pso.SwarmState,
+    reason: str,
+    seconds: float,
+    first_feasible: int | None,
+) -> Result:
+    route = getattr(cost, "route", None)
+    best = state.gbest_position
+    path = route(best) if route is not None else cost.paths(best[None])[0]
+    rects = scenario.obstacle_bounds(inflated=True)
+    inside, outside = path_collision_length(path, rects, scenario.free_box())
+
+    world = np.array([0.0, 0.0, scenario.width, scenario.height])
+    return Result(
+        scenario=scenario,
+        seed=scenario.pso.seed,
+        path=path,
+        path_length=float(polyline_length(path)),
+        cost=state.gbest_cost,
+        collision_free=inside <= CONTACT_TOLERANCE and outside <= CONTACT_TOLERANCE,
+        collision_length=inside,
+        out_of_bounds_length=outside,
+        smoothness=path_smoothness(path),
+        clearance=path_clearance(path, scenario.obstacle_bounds(inflated=False), world),
+        optimum=optimum,
+        iterations=state.iteration,
+        stop_reason=reason,
+        seconds=seconds,
+        final_state=state,
+        first_feasible_iteration=first_feasible,
+    )

@@ -1,0 +1,235 @@
+"""The PSO core: swarm state as arrays, one pure ``step``. numpy only.
+
+Equations are numbered as in the paper (Atiku et al., WCE 2018):
+
+* (1) personal best update, (2) global best, (3) velocity, (4) position;
+* (5) the perturbed global-best particle, which is van den Bergh's
+  guaranteed-convergence PSO (GCPSO): the particle ``tau`` holding the global
+  best moves to ``gbest + omega v + rho (1 - 2 r)``, and ``rho`` doubles after
+  ``s_c`` consecutive successes and halves after ``f_c`` consecutive failures.
+
+Usage::
+
+    state = initialize(settings, cost, bounds, rng)
+    while stop_reason(state, settings) is None:
+        state = step(state, settings, cost, bounds, rng)
+
+The core knows nothing of files or viewers; each state is an immutable
+snapshot an observer can keep.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from .cost import CostTerms, SwarmCost
+from .scenario import PSOSettings
+
+__all__ = ["SwarmState", "initialize", "step", "stop_reason"]
+
+
+def _frozen(array: np.ndarray) -> np.ndarray:
+    array = np.asarray(array)
+    array.flags.writeable = False
+    return array
+
+
+@dataclass(frozen=True, eq=False)
+class SwarmState:
+    """The swarm after one iteration (iteration 0 is the initial swarm)."""
+
+    iteration: int
+    positions: np.ndarray  # (n, K, 2)
+    velocities: np.ndarray  # (n, K, 2)
+    costs: np.ndarray  # (n,) total cost of the current positions
+    terms: CostTerms  # the named terms behind ``costs``
+    pbest_positions: np.ndarray  # (n, K, 2)
+    pbest_costs: np.ndarray  # (n,)
+    pbest_lengths: np.ndarray  # (n,) path length of each personal best
+    gbest_index: int  # the particle whose personal best is the global best (tau)
+    inertia: float  # omega used to reach this state
+    rho: float  # GCPSO search radius for the next step
+    successes: int  # consecutive iterations in which the global best improved
+    failures: int  # consecutive iterations in which it did not
+    stall: int  # iterations since the global best last improved by more than epsilon
+    events: tuple[str, ...] = ()  # what happened in this iteration, in words
+
+    @property
+    def particles(self) -> int:
+        return self.positions.shape[0]
+
+    @property
+    def gbest_position(self) -> np.ndarray:
+        return self.pbest_positions[self.gbest_index]
+
+    @property
+    def gbest_cost(self) -> float:
+        return float(self.pbest_costs[self.gbest_index])
+
+    @property
+    def gbest_length(self) -> float:
+        return float(self.pbest_lengths[self.gbest_index])
+
+    @cached_property
+    def metrics(self) -> dict[str, float]:
+        """Convergence diagnostics of this iteration, computed once however many sinks ask."""
+        flat = self.positions.reshape(self.particles, -1)
+        centroid = flat.mean(axis=0)
+        speeds = np.linalg.norm(self.velocities, axis=-1)  # (n, K) per-waypoint speed
+        return {
+            "gbest_cost": self.gbest_cost,
+            "gbest_length": self.gbest_length,
+            "mean_cost": float(self.costs.mean()),
+            "median_cost": float(np.median(self.costs)),
+            # Mean distance to the swarm's centroid in the 2K-dimensional search space.
+            "diversity": float(np.linalg.norm(flat - centroid, axis=1).mean()),
+            "mean_speed": float(speeds.mean()),
+            "feasible_fraction": float(self.terms.collision_free.mean()),
+            "rho": float(self.rho),
+            "inertia": float(self.inertia),
+        }
+
+
+def _make_state(**kwargs) -> SwarmState:
+    for key in ("positions", "velocities", "costs", "pbest_positions", "pbest_costs", "pbest_lengths"):
+        kwargs[key] = _frozen(kwargs[key])
+    return SwarmState(**kwargs)
+
+
+def _extent(bounds: np.ndarray) -> np.ndarray:
+    return bounds[2:] - bounds[:2]
+
+
+def _random_paths(settings: PSOSettings, start: np.ndarray, goal: np.ndarray, bounds: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Waypoints spread along start -> via points -> goal, via points uniform in the world.
+
+    No planner is involved: each particle is a random detour, one or two via
+    points, so the swarm starts spread over every way around the obstacles.
+    """
+    n, k = settings.particles, settings.waypoints
+    vias = rng.uniform(bounds[:2], bounds[2:], size=(n, 2, 2))
+    one_via = rng.random(n) < 0.5
+    vias[one_via, 1] = vias[one_via, 0]
+    corners = np.concatenate(
+        [np.broadcast_to(start, (n, 1, 2)), vias, np.broadcast_to(goal, (n, 1, 2))], axis=1
+    )  # (n, 4, 2)
+    legs = np.linalg.norm(np.diff(corners, axis=1), axis=-1)  # (n, 3)
+    cumulative = np.concatenate([np.zeros((n, 1)), np.cumsum(legs, axis=1)], axis=1)  # (n, 4)
+    jitter = rng.uniform(-0.5, 0.5, size=(n, k)) / (k + 1)
+    fractions = np.sort(np.clip((np.arange(1, k + 1) / (k + 1)) + jitter, 0.0, 1.0), axis=1)
+    arc = fractions * cumulative[:, -1:]
+    leg = np.clip((arc[:, :, None] >= cumulative[:, None, 1:-1]).sum(-1), 0, 2)  # (n, k)
+    rows = np.arange(n)[:, None]
+    leg_start, leg_end = corners[rows, leg], corners[rows, leg + 1]
+    leg_length = np.maximum(legs[rows, leg], 1e-300)
+    t = np.clip((arc - cumulative[rows, leg]) / leg_length, 0.0, 1.0)
+    return leg_start + t[..., None] * (leg_end - leg_start)
+
+
+def initialize(
+    settings: PSOSettings,
+    cost: SwarmCost,
+    bounds: np.ndarray,
+    start: np.ndarray,
+    goal: np.ndarray,
+    rng: np.random.Generator,
+    seed_positions: np.ndarray | None = None,
+) -> SwarmState:
+    """The initial swarm (iteration 0), evaluated. ``seed_positions`` (m, K, 2) replace the first m particles."""
+    positions = _random_paths(settings, np.asarray(start, float), np.asarray(goal, float), bounds, rng)
+    if seed_positions is not None:
+        positions[: len(seed_positions)] = seed_positions
+    v_max = settings.velocity_clamp * _extent(bounds)
+    velocities = rng.uniform(-1.0, 1.0, size=positions.shape) * v_max * 0.1
+    terms = cost(positions)
+    costs = terms.total
+    gbest = int(np.argmin(costs))
+    return _make_state(
+        iteration=0, positions=positions, velocities=velocities, costs=costs, terms=terms,
+        pbest_positions=positions.copy(), pbest_costs=costs.copy(), pbest_lengths=terms.length.copy(),
+        gbest_index=gbest,
+        inertia=settings.inertia(0), rho=settings.rho * float(_extent(bounds).max()),
+        successes=0, failures=0, stall=0, events=(f"initial gbest: particle {gbest}, cost {costs[gbest]:.6g}",),
+    )
+
+
+def step(
+    state: SwarmState,
+    settings: PSOSettings,
+    cost: SwarmCost,
+    bounds: np.ndarray,
+    rng: np.random.Generator,
+) -> SwarmState:
+    """One PSO iteration: eqs. (3)-(5), then (1)-(2) and the GCPSO radius update."""
+    omega = settings.inertia(state.iteration)
+    x, v = state.positions, state.velocities
+    tau = state.gbest_index
+    gbest = state.pbest_positions[tau]
+    r1 = rng.random(x.shape)
+    r2 = rng.random(x.shape)
+    velocities = (
+        omega * v
+        + settings.c1 * r1 * (state.pbest_positions - x)
+        + settings.c2 * r2 * (gbest - x)
+    )  # (3)
+    if settings.gcpso:
+        r3 = rng.random(x.shape[1:])
+        velocities[tau] = gbest - x[tau] + omega * v[tau] + state.rho * (1.0 - 2.0 * r3)  # (5)
+    v_max = settings.velocity_clamp * _extent(bounds)
+    velocities = np.clip(velocities, -v_max, v_max)
+    positions = x + velocities  # (4)
+    # The world is a hard wall: a waypoint stops at the border and loses that velocity component.
+    clipped = np.clip(positions, bounds[:2], bounds[2:])
+    velocities = np.where(clipped != positions, 0.0, velocities)
+    positions = clipped
+
+    terms = cost(positions)
+    costs = terms.total
+    improved = costs < state.pbest_costs  # (1)
+    pbest_positions = np.where(improved[:, None, None], positions, state.pbest_positions)
+    pbest_costs = np.where(improved, costs, state.pbest_costs)
+    pbest_lengths = np.where(improved, terms.length, state.pbest_lengths)
+    new_tau = int(np.argmin(pbest_costs))  # (2)
+    old_best, new_best = state.gbest_cost, float(pbest_costs[new_tau])
+
+    events: list[str] = []
+    success = new_best < old_best
+    if new_tau != tau:
+        # GCPSO restarts its counters whenever another particle takes the lead.
+        successes, failures = 0, 0
+        events.append(f"gbest improved: particle {new_tau} leads, cost {old_best:.6g} -> {new_best:.6g}")
+    elif success:
+        successes, failures = state.successes + 1, 0
+        events.append(f"gbest improved: particle {tau}, cost {old_best:.6g} -> {new_best:.6g}")
+    else:
+        successes, failures = 0, state.failures + 1
+    rho = state.rho
+    if settings.gcpso:
+        if successes > settings.success_threshold:
+            rho *= 2.0
+            events.append(f"perturbation succeeded {successes} times: rho doubled to {rho:.3g}")
+        elif failures > settings.failure_threshold:
+            rho *= 0.5
+            events.append(f"perturbation failed {failures} times: rho halved to {rho:.3g}")
+    stall = 0 if old_best - new_best > settings.epsilon else state.stall + 1
+    if stall == settings.patience:
+        events.append(f"stagnation: no improvement above {settings.epsilon:g} for {stall} iterations")
+    return _make_state(
+        iteration=state.iteration + 1, positions=positions, velocities=velocities, costs=costs,
+        terms=terms, pbest_positions=pbest_positions, pbest_costs=pbest_costs,
+        pbest_lengths=pbest_lengths, gbest_index=new_tau,
+        inertia=omega, rho=rho, successes=successes, failures=failures, stall=stall,
+        events=tuple(events),
+    )
+
+
+def stop_reason(state: SwarmState, settings: PSOSettings) -> str | None:
+    """Why the run should stop after this state, or None to go on."""
+    if state.iteration >= settings.iterations:
+        return "iteration limit"
+    if state.stall >= settings.patience:
+        return "converged"
+    return None
