@@ -4,7 +4,7 @@ A particle is ``K`` intermediate waypoints ``(K, 2)``; its path is start,
 waypoints, goal. The cost is::
 
     total = length + collision + bounds
-    collision = penalty * (length inside inflated obstacles) + infeasible_offset * [that length > 0]
+    collision = penalty * (length inside + escape depth) + infeasible_offset * [length inside > 0]
     bounds    = penalty * (length outside the world shrunk by the clearance)
 
 The length-proportional part pulls colliding paths out smoothly; the offset
@@ -20,7 +20,7 @@ from typing import Protocol
 
 import numpy as np
 
-from .geometry import CONTACT_TOLERANCE, interior_length, outside_length, segment_lengths
+from .geometry import CONTACT_TOLERANCE, escape_depth, interior_length, outside_length, segment_lengths
 from .scenario import Scenario
 
 __all__ = ["CostTerms", "SwarmCost", "PathCost", "make_cost"]
@@ -82,17 +82,18 @@ class PathCost:
     def __call__(self, positions: np.ndarray) -> CostTerms:
         paths = self.paths(positions)
         a, b = paths[:, :-1], paths[:, 1:]
-        inside = interior_length(a, b, self.rects).sum(axis=(-1, -2))
+        inside = interior_length(a, b, self.rects)  # (n, K+1, M)
+        depth = escape_depth(a, b, self.rects, inside > CONTACT_TOLERANCE)
+        inside, depth = inside.sum(axis=(-1, -2)), depth.sum(axis=(-1, -2))
         outside = outside_length(a, b, self.box).sum(axis=-1)
         return CostTerms(
             length=segment_lengths(paths).sum(axis=-1),
-            collision=self._violation(inside),
-            bounds=self._violation(outside),
+            collision=self._violation(inside, inside + depth),
+            bounds=self._violation(outside, outside),
         )
 
-    def _violation(self, length: np.ndarray) -> np.ndarray:
-        violated = length > CONTACT_TOLERANCE
-        return np.where(violated, self.penalty * length + self.infeasible_offset, 0.0)
+    def _violation(self, length: np.ndarray, severity: np.ndarray) -> np.ndarray:
+        return np.where(length > CONTACT_TOLERANCE, self.penalty * severity + self.infeasible_offset, 0.0)
 
 
 def make_cost(scenario: Scenario) -> SwarmCost:

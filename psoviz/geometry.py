@@ -19,6 +19,7 @@ __all__ = [
     "clipped_fraction",
     "interior_length",
     "outside_length",
+    "escape_depth",
     "seam_length",
     "path_collision_length",
     "segment_lengths",
@@ -77,6 +78,25 @@ def interior_length(a: np.ndarray, b: np.ndarray, rects: np.ndarray) -> np.ndarr
     if rects.shape[0] == 0:
         return np.zeros(length.shape[:-1] + (0,))
     return clipped_fraction(a, b, rects, open_interior=True) * length
+
+
+def escape_depth(a: np.ndarray, b: np.ndarray, rects: np.ndarray, crossing: np.ndarray) -> np.ndarray:
+    """How far each segment's line must slide sideways to clear each rectangle: ``(..., M)``.
+
+    ``crossing`` ``(..., M)`` marks the pairs that collide (e.g.
+    ``interior_length(...) > 0``); the others get zero. Unlike the length
+    inside, which is flat along a wall, this grows towards the middle of an
+    obstacle and so points a colliding path to the obstacle's nearer end.
+    """
+    d = b - a
+    normal = np.stack([-d[..., 1], d[..., 0]], axis=-1)
+    normal /= np.maximum(np.linalg.norm(normal, axis=-1, keepdims=True), 1e-300)
+    corners = np.stack(
+        [rects[:, [0, 1]], rects[:, [2, 1]], rects[:, [2, 3]], rects[:, [0, 3]]], axis=1
+    )  # (M, 4, 2)
+    offsets = ((corners - a[..., None, None, :]) * normal[..., None, None, :]).sum(-1)  # (..., M, 4)
+    depth = np.minimum(-offsets.min(-1), offsets.max(-1))
+    return np.where(crossing, np.maximum(depth, 0.0), 0.0)
 
 
 def outside_length(a: np.ndarray, b: np.ndarray, box: np.ndarray) -> np.ndarray:
