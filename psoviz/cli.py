@@ -1,0 +1,213 @@
+"""The ``psoviz`` command line: a thin layer over the Python API.
+
+Every error a user can cause ends as one line on stderr and an exit code:
+0 ok, 1 recordings differ (diff), 2 bad input, 3 no collision-free path,
+130 interrupted.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import signal
+import sys
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, Iterator
+
+import click
+
+from ._version import __version__
+from .errors import PsovizError
+
+EXIT_NO_PATH = 3
+EXIT_INTERRUPTED = 130
+
+# Existence is checked by the loader, whose message names the file the psoviz way.
+scenario_file = click.Path(dir_okay=False, path_type=Path)
+
+
+class PsovizGroup(click.Group):
+    """Maps psoviz errors to one line and their exit code, without a traceback."""
+
+    def invoke(self, ctx: click.Context) -> Any:
+        try:
+            return super().invoke(ctx)
+        except PsovizError as exc:
+            click.echo(f"psoviz: error: {exc}", err=True)
+            ctx.exit(exc.exit_code)
+
+
+@click.group(cls=PsovizGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="psoviz")
+def main() -> None:
+    """psoviz: plan paths with PSO, record every iteration, inspect and diff runs."""
+
+
+@contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM ends a run like Ctrl-C does: recordings are closed and marked incomplete."""
+
+    def handler(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    try:
+        previous = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread (e.g. some test runners)
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+class _Progress:
+    """A progress bar on stderr, for terminals only."""
+
+    def __init__(self, total: int):
+        self.total = total
+        self.bar: Any = None
+        self.done = 0
+
+    def open(self, run: Any) -> None:
+        self.bar = click.progressbar(
+            length=self.total, label=run.scenario.name, file=sys.stderr, show_pos=True,
+            item_show_func=lambda cost: f"gbest {cost:.4f}" if cost is not None else "",
+        )
+        self.bar.__enter__()
+
+    def write(self, state: Any) -> None:
+        step = state.iteration - self.done
+        self.done = state.iteration
+        self.bar.update(step, state.gbest_cost)
+
+    def close(self, result: Any) -> None:
+        if self.bar is not None:
+            self.bar.__exit__(None, None, None)
+            self.bar = None
+
+
+def _number(value: float, digits: int = 4) -> str:
+    return "n/a" if value is None or not math.isfinite(value) else f"{value:.{digits}f}"
+
+
+def _summary(result: Any, recordings: list[Path]) -> str:
+    s = result.scenario
+    optimum = result.optimum
+    lines = [
+        f"{s.name}: seed {result.seed}, {s.pso.particles} particles, {s.pso.waypoints} waypoints, mode {s.pso.mode}",
+        f"  path length     {_number(result.path_length)}",
+        f"  exact optimum   {_number(optimum.length)} ({optimum.method})",
+        f"  gap             {_number(result.gap_percent, 3)} %",
+        f"  collision-free  {'yes' if result.collision_free else 'NO'}",
+        f"  smoothness      {_number(result.smoothness)}   clearance {_number(result.clearance)}",
+    ]
+    if result.interrupted:
+        lines.append(f"  iterations      interrupted at iteration {result.iterations}")
+    else:
+        lines.append(f"  iterations      {result.iterations} ({result.stop_reason})")
+    lines.append(f"  time            {result.seconds:.2f} s")
+    for path in recordings:
+        lines.append(f"  recording       {path}")
+    return "\n".join(lines)
+
+
+@main.command()
+@click.argument("scenario", type=scenario_file)
+@click.option("--seed", type=click.IntRange(min=0), help="Override the scenario's pso.seed.")
+@click.option("--particles", type=click.IntRange(min=1), help="Override pso.particles.")
+@click.option("--iterations", type=click.IntRange(min=1), help="Override pso.iterations.")
+@click.option("--waypoints", type=click.IntRange(min=1), help="Override pso.waypoints.")
+@click.option("--mode", type=click.Choice(["continuous", "cells"]), help="Override pso.mode.")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("recordings"),
+              show_default=True, help="Directory for the recordings.")
+@click.option("--no-rrd", is_flag=True, help="Do not write the Rerun recording.")
+@click.option("--no-mcap", is_flag=True, help="Do not write the MCAP log.")
+@click.option("--spawn", is_flag=True, help="Open the Rerun viewer and stream the run live.")
+@click.option("--connect", metavar="URL", help="Stream to a running Rerun viewer (e.g. rerun+http://127.0.0.1:9876/proxy).")
+@click.option("--record-every", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Record every Nth iteration (the first and the last always).")
+@click.option("--render", "render_figures", is_flag=True, help="Render PNG figures of the recording at the end.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout instead of the summary.")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bar and no summary.")
+def run(
+    scenario: Path, seed: int | None, particles: int | None, iterations: int | None, waypoints: int | None,
+    mode: str | None, out_dir: Path, no_rrd: bool, no_mcap: bool, spawn: bool, connect: str | None,
+    record_every: int, render_figures: bool, as_json: bool, quiet: bool,
+) -> None:
+    """Plan a path for SCENARIO with PSO and record every iteration."""
+    from .planner import plan
+    from .reference import optimum_for
+    from .scenario import load_scenario
+
+    problem = load_scenario(scenario).with_pso(
+        seed=seed, particles=particles, iterations=iterations, waypoints=waypoints, mode=mode
+    )
+    optimum = optimum_for(problem)
+    if not optimum.reachable:
+        message = f"{scenario.name}: the goal cannot be reached: no collision-free path exists ({optimum.method})"
+        if as_json:
+            click.echo(json.dumps({"scenario": problem.name, "error": message, "collision_free": False}))
+        click.echo(f"psoviz: {message}", err=True)
+        sys.exit(EXIT_NO_PATH)
+
+    from .record import build_recorders
+
+    recorders = build_recorders(
+        out_dir, problem.name, rrd=not no_rrd, mcap=not no_mcap, spawn=spawn, connect=connect,
+        record_every=record_every,
+    )
+    observers: list[Any] = list(recorders)
+    if not quiet and not as_json and sys.stderr.isatty():
+        observers.append(_Progress(problem.pso.iterations))
+    with _sigterm_as_interrupt():
+        result = plan(problem, observers=observers, optimum=optimum)
+    files = [r.path for r in recorders if getattr(r, "path", None) is not None]
+    figures: list[Path] = []
+    if render_figures and not result.interrupted:
+        rrd = next((f for f in files if f.suffix == ".rrd"), None)
+        if rrd is None:
+            raise click.UsageError("--render needs the Rerun recording (drop --no-rrd)")
+        from .render import render
+
+        figures = render(rrd, out_dir / f"{problem.name}-figures")
+    if as_json:
+        data = result.to_dict()
+        data["recordings"] = [str(f) for f in files]
+        data["figures"] = [str(f) for f in figures]
+        click.echo(json.dumps(data))
+    elif not quiet:
+        click.echo(_summary(result, files + figures))
+    if result.interrupted:
+        if not as_json and quiet:
+            click.echo(f"psoviz: interrupted at iteration {result.iterations}", err=True)
+        sys.exit(EXIT_INTERRUPTED)
+    if not result.collision_free:
+        click.echo(f"psoviz: {problem.name}: PSO found no collision-free path", err=True)
+        sys.exit(EXIT_NO_PATH)
+
+
+@main.command()
+@click.argument("scenarios", nargs=-1, required=True, type=scenario_file)
+def validate(scenarios: tuple[Path, ...]) -> None:
+    """Check scenario files without running them (exit 2 on the first bad one)."""
+    from .errors import ScenarioError
+    from .scenario import load_scenario
+
+    failed = 0
+    for path in scenarios:
+        try:
+            s = load_scenario(path)
+        except ScenarioError as exc:
+            click.echo(f"psoviz: error: {exc}", err=True)
+            failed += 1
+            continue
+        click.echo(f"{path}: ok ({s.name}: {s.width:g} x {s.height:g}, {len(s.obstacles)} obstacles)")
+    if failed:
+        sys.exit(2)
+
+
+def entry() -> None:
+    """``python -m psoviz``."""
+    main(prog_name="psoviz")

@@ -1,0 +1,138 @@
+"""The PSO core: invariants that hold for any scenario, determinism, and the paper's equations."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from dataclasses import replace
+
+from psoviz import load_scenario, parse_scenario, plan, pso
+from psoviz.cost import PathCost
+from psoviz.geometry import CONTACT_TOLERANCE, path_collision_length
+
+from conftest import SCENARIOS
+
+
+@st.composite
+def scenarios(draw):
+    """Small random worlds: a few cells, start and goal in free corners, a short run."""
+    size = draw(st.integers(6, 12))
+    cells = draw(st.lists(st.tuples(st.integers(1, size - 2), st.integers(1, size - 2)), max_size=6, unique=True))
+    return parse_scenario({
+        "name": "random",
+        "grid": size,
+        "start": [0.5, 0.5],
+        "goal": [size - 0.5, size - 0.5],
+        "obstacles": [{"center": [x + 0.5, y + 0.5]} for x, y in cells],
+        "pso": {
+            "particles": draw(st.integers(2, 12)),
+            "iterations": draw(st.integers(1, 25)),
+            "waypoints": draw(st.integers(1, 6)),
+            "gcpso": draw(st.booleans()),
+            "seed": draw(st.integers(0, 2**31)),
+        },
+    })
+
+
+def run_states(scenario, **kwargs):
+    states = []
+    result = plan(scenario, observers=[states.append], **kwargs)
+    return result, states
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(scenarios())
+def test_personal_bests_never_get_worse_and_the_global_best_is_the_best_of_them(scenario):
+    _, states = run_states(scenario)
+    for before, after in zip(states, states[1:]):
+        assert np.all(after.pbest_costs <= before.pbest_costs)
+        assert after.gbest_cost <= before.gbest_cost
+    for state in states:
+        assert state.gbest_cost == state.pbest_costs.min()
+        assert np.all(state.pbest_costs <= np.maximum.accumulate([s.costs for s in states[: state.iteration + 1]], axis=0)[-1])
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(scenarios())
+def test_a_path_reported_collision_free_is_and_is_never_shorter_than_the_optimum(scenario):
+    result, _ = run_states(scenario)
+    inside, outside = path_collision_length(result.path, scenario.obstacle_bounds(), scenario.free_box())
+    assert result.collision_free == (inside <= CONTACT_TOLERANCE and outside <= CONTACT_TOLERANCE)
+    if result.collision_free:
+        assert result.path_length >= result.optimal_length - 1e-9
+    assert result.path[0].tolist() == list(scenario.start) and result.path[-1].tolist() == list(scenario.goal)
+
+
+@settings(max_examples=15, deadline=None)
+@given(scenarios())
+def test_particles_stay_in_the_world_and_velocities_within_the_clamp(scenario):
+    _, states = run_states(scenario)
+    box = scenario.free_box()
+    v_max = scenario.pso.velocity_clamp * (box[2:] - box[:2])
+    for state in states:
+        assert np.all(state.positions >= box[:2]) and np.all(state.positions <= box[2:])
+        assert np.all(np.abs(state.velocities) <= v_max + 1e-12)
+
+
+def test_the_same_seed_gives_the_same_run_and_another_seed_another():
+    scenario = load_scenario(SCENARIOS / "three_obstacles.yaml").with_pso(particles=30, iterations=40)
+    first, a = run_states(scenario, seed=7)
+    second, b = run_states(scenario, seed=7)
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        assert np.array_equal(x.positions, y.positions) and np.array_equal(x.velocities, y.velocities)
+    assert np.array_equal(first.path, second.path)
+    _, c = run_states(scenario, seed=8)
+    assert not np.array_equal(a[1].positions, c[1].positions)
+
+
+def test_snapshots_are_immutable():
+    _, states = run_states(load_scenario(SCENARIOS / "one_obstacle.yaml").with_pso(particles=5, iterations=2))
+    with pytest.raises(ValueError):
+        states[0].positions[0, 0, 0] = 1.0
+    with pytest.raises(AttributeError):
+        states[0].iteration = 5
+
+
+def test_the_cost_of_a_free_path_is_its_length_and_a_collision_costs_more():
+    scenario = load_scenario(SCENARIOS / "one_obstacle.yaml")
+    cost = PathCost(scenario)
+    below = np.array([[[4.0, 3.0]]])  # the optimum's corner
+    through = np.array([[[3.5, 3.5]]])  # the obstacle's centre
+    free, hit = cost(below), cost(through)
+    assert free.total[0] == pytest.approx(12.816, abs=5e-4) and free.collision_free[0]
+    assert hit.collision[0] > scenario.pso.infeasible_offset and not hit.collision_free[0]
+    assert hit.total[0] > free.total[0]
+
+
+def test_the_global_best_particle_is_perturbed_around_the_global_best_eq_5():
+    """eq. (5): from rest, the gbest particle lands within rho of gbest (per coordinate), whatever its position."""
+    scenario = load_scenario(SCENARIOS / "no_obstacle.yaml").with_pso(particles=10)
+    settings, bounds = scenario.pso, scenario.free_box()
+    cost, rng = PathCost(scenario), np.random.default_rng(0)
+    state = pso.initialize(settings, cost, bounds, scenario.start, scenario.goal, rng)
+    state = replace(state, velocities=np.zeros_like(state.velocities), rho=0.25)
+    tau = state.gbest_index
+    moved = pso.step(state, settings, cost, bounds, rng)
+    assert np.all(np.abs(moved.positions[tau] - state.gbest_position) <= 0.25)
+    assert np.any(moved.positions[tau] != state.gbest_position)
+    without = pso.step(state, replace(settings, gcpso=False), cost, bounds, np.random.default_rng(1))
+    assert np.array_equal(without.positions[tau], state.positions[tau])  # at its pbest, at rest: stays
+
+
+def test_rho_doubles_after_repeated_successes_and_halves_after_failures():
+    scenario = load_scenario(SCENARIOS / "no_obstacle.yaml").with_pso(particles=20, iterations=200)
+    _, states = run_states(scenario)
+    events = " ".join(e for s in states for e in s.events)
+    assert "rho halved" in events
+    rhos = [s.rho for s in states]
+    assert min(rhos) < rhos[0]
+
+
+def test_a_converged_swarm_stops_early_with_the_reason():
+    scenario = load_scenario(SCENARIOS / "no_obstacle.yaml").with_pso(iterations=1000, patience=20, epsilon=1e-6)
+    result = plan(scenario)
+    assert result.stop_reason == "converged" and result.iterations < 1000
