@@ -18,7 +18,7 @@ from typing import Any, Iterator
 import click
 
 from ._version import __version__
-from .errors import PsovizError
+from .errors import InputError, PsovizError
 
 EXIT_NO_PATH = 3
 EXIT_INTERRUPTED = 130
@@ -211,3 +211,62 @@ def validate(scenarios: tuple[Path, ...]) -> None:
 def entry() -> None:
     """``python -m psoviz``."""
     main(prog_name="psoviz")
+
+
+@main.command()
+@click.argument("scenarios", nargs=-1, required=True, type=scenario_file)
+@click.option("--particles", default="100,50,20,10", show_default=True, help="Population sizes, comma-separated.")
+@click.option("--seeds", default="0-19", show_default=True, help="Seeds: a range 0-19 or a list 1,2,5.")
+@click.option("--iterations", type=click.IntRange(min=1), help="Override pso.iterations for every run.")
+@click.option("--workers", type=click.IntRange(min=1), help="Processes (default: one per core; 1 runs in-process).")
+@click.option("--dask", "dask_address", metavar="ADDRESS", help="Run on an existing Dask scheduler (tcp://host:port).")
+@click.option("--out", "out_csv", type=click.Path(dir_okay=False, path_type=Path), default=Path("results.csv"),
+              show_default=True, help="CSV of every run; a .json and a .png are written beside it.")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
+def sweep(
+    scenarios: tuple[Path, ...], particles: str, seeds: str, iterations: int | None, workers: int | None,
+    dask_address: str | None, out_csv: Path, quiet: bool,
+) -> None:
+    """Run SCENARIOS over population sizes and seeds, in parallel, and tabulate the results."""
+    from . import sweep as sweeping
+    from .scenario import load_scenario
+
+    sizes = sweeping.parse_int_list(particles, "--particles")
+    seed_list = sweeping.parse_seeds(seeds)
+    problems = [load_scenario(p) for p in scenarios]
+    jobs = sweeping.make_jobs(problems, sizes, seed_list, iterations)
+    show = not quiet and sys.stderr.isatty()
+    bar = click.progressbar(length=len(jobs), label="sweep", file=sys.stderr, show_pos=True) if show else None
+    if bar is not None:
+        bar.__enter__()
+    try:
+        rows = sweeping.sweep(jobs, workers=workers, dask_address=dask_address,
+                              progress=(lambda row: bar.update(1)) if bar is not None else None)
+    finally:
+        if bar is not None:
+            bar.__exit__(None, None, None)
+    summary = sweeping.summarize(rows)
+    try:
+        out_csv.parent.mkdir(parents=True, exist_ok=True)
+        sweeping.write_csv(rows, out_csv)
+        sweeping.write_json(rows, summary, out_csv.with_suffix(".json"))
+        sweeping.plot_gaps(rows, out_csv.with_suffix(".png"))
+    except OSError as exc:
+        raise InputError(f"{out_csv}: cannot write the results ({exc.strerror})") from None
+    click.echo(_sweep_table(summary))
+    click.echo(f"wrote {out_csv}, {out_csv.with_suffix('.json')}, {out_csv.with_suffix('.png')}")
+
+
+def _sweep_table(summary: list[dict[str, Any]]) -> str:
+    header = (f"{'scenario':18} {'particles':>9} {'free':>7} {'optimum':>8} {'median len':>10} {'IQR':>7} "
+              f"{'median gap %':>12} {'IQR':>7} {'1st free it':>11} {'median s':>8}")
+    lines = [header, "-" * len(header)]
+    for row in summary:
+        lines.append(
+            f"{row['scenario']:18} {row['particles']:>9} {row['collision_free']:>3}/{row['runs']:<3} "
+            f"{_number(row['optimal_length'], 3):>8} {_number(row['median_length'], 3):>10} "
+            f"{_number(row['iqr_length'], 3):>7} {_number(row['median_gap_percent'], 3):>12} "
+            f"{_number(row['iqr_gap_percent'], 3):>7} {_number(row['median_first_feasible_iteration'], 0):>11} "
+            f"{_number(row['median_seconds'], 2):>8}"
+        )
+    return "\n".join(lines)

@@ -54,7 +54,12 @@ class CostTerms:
 
 
 class SwarmCost(Protocol):
-    """What the PSO core needs from a cost: paths to show and terms to minimize."""
+    """What the PSO core needs from a cost: paths to show and terms to minimize.
+
+    Costs may also offer ``route(position) -> (P, 2)``, the path the robot
+    drives when it differs from ``paths`` (cells mode), and ``encode(path, K)``,
+    the waypoints that stand for a given path (for ``init: expert``).
+    """
 
     def paths(self, positions: np.ndarray) -> np.ndarray:
         """The polylines ``(n, P, 2)`` that particles ``(n, K, 2)`` stand for."""
@@ -78,6 +83,33 @@ class PathCost:
         n = positions.shape[0]
         ends = np.broadcast_to(self.start, (n, 1, 2)), np.broadcast_to(self.goal, (n, 1, 2))
         return np.concatenate([ends[0], positions, ends[1]], axis=1)
+
+    def encode(self, path: np.ndarray, waypoints: int) -> np.ndarray:
+        """``waypoints`` points ``(K, 2)`` whose path is the polyline ``path`` (e.g. the exact optimum).
+
+        For seeding the swarm with a known path (``init: expert``). Every bend
+        of ``path`` becomes a waypoint and the spare ones are spread along its
+        segments by length; with more bends than ``K`` the polyline is
+        resampled evenly by arc length (best effort: corners get cut).
+        """
+        path = np.asarray(path, dtype=float)
+        bends = path[1:-1]
+        legs = np.linalg.norm(np.diff(path, axis=0), axis=1)
+        if len(bends) > waypoints or legs.sum() == 0:
+            cumulative = np.concatenate([[0.0], np.cumsum(legs)])
+            at = np.arange(1, waypoints + 1) / (waypoints + 1) * cumulative[-1]
+            return np.stack([np.interp(at, cumulative, path[:, d]) for d in (0, 1)], axis=1)
+        spare = waypoints - len(bends)
+        share = legs / legs.sum() * spare
+        counts = np.floor(share).astype(int)
+        counts[np.argsort(counts - share)[: spare - counts.sum()]] += 1  # largest remainders
+        points = []
+        for leg, count in enumerate(counts):
+            t = np.arange(1, count + 1) / (count + 1)
+            points.append(path[leg] + t[:, None] * (path[leg + 1] - path[leg]))
+            if leg < len(bends):
+                points.append(bends[leg : leg + 1])
+        return np.concatenate(points, axis=0)
 
     def __call__(self, positions: np.ndarray) -> CostTerms:
         paths = self.paths(positions)

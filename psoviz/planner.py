@@ -143,14 +143,6 @@ def _as_observer(item: Observer | Callable[[pso.SwarmState], Any]) -> Observer:
     raise TypeError(f"observer {item!r} is neither an Observer nor a callable")
 
 
-def _resample(path: np.ndarray, count: int) -> np.ndarray:
-    """``count`` points spread evenly along a polyline's arc length (ends excluded)."""
-    legs = np.linalg.norm(np.diff(path, axis=0), axis=1)
-    cumulative = np.concatenate([[0.0], np.cumsum(legs)])
-    at = np.arange(1, count + 1) / (count + 1) * cumulative[-1]
-    return np.stack([np.interp(at, cumulative, path[:, d]) for d in (0, 1)], axis=1)
-
-
 def plan(
     scenario: Scenario,
     seed: int | None = None,
@@ -185,7 +177,7 @@ def plan(
             opened.append(sink)
         seeds = None
         if settings.init == "expert" and optimum.reachable:
-            seeds = _resample(optimum.path, settings.waypoints)[None]
+            seeds = cost.encode(optimum.path, settings.waypoints)[None]
         state = pso.initialize(settings, cost, bounds, scenario.start, scenario.goal, rng, seeds)
         while True:
             if first_feasible is None and state.terms.collision_free[state.gbest_index]:

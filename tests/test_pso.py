@@ -136,3 +136,17 @@ def test_a_converged_swarm_stops_early_with_the_reason():
     scenario = load_scenario(SCENARIOS / "no_obstacle.yaml").with_pso(iterations=1000, patience=20, epsilon=1e-6)
     result = plan(scenario)
     assert result.stop_reason == "converged" and result.iterations < 1000
+
+
+def test_expert_input_seeds_the_swarm_with_the_exact_optimum():
+    scenario = load_scenario(SCENARIOS / "big_grid.yaml").with_pso(init="expert", particles=10, iterations=5)
+    result = plan(scenario)
+    assert result.collision_free
+    assert result.path_length == pytest.approx(result.optimal_length, rel=1e-9)
+
+
+def test_the_default_initialization_uses_no_planner():
+    """A random start: the initial global best is not already the optimum on a hard map."""
+    scenario = load_scenario(SCENARIOS / "big_grid.yaml").with_pso(particles=20, iterations=1)
+    _, states = run_states(scenario)
+    assert states[0].gbest_length > 1.01 * plan(scenario).optimal_length
