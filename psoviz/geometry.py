@@ -73,11 +73,27 @@ def clipped_fraction(
 
 
 def interior_length(a: np.ndarray, b: np.ndarray, rects: np.ndarray) -> np.ndarray:
-    """Length of each segment inside the open interior of each rectangle: ``(..., M)``."""
-    length = np.linalg.norm(b - a, axis=-1)[..., None]
+    """Length of each segment inside the open interior of each rectangle: ``(..., M)``.
+
+    The hot path of the cost: per axis, the parameters where the segment
+    crosses the slab's two lines. A segment parallel to an axis gets +-inf,
+    or NaN when it lies on a line; ``fmin``/``fmax`` skip the NaN, which
+    leaves exactly the segments strictly inside the slab, so running along
+    an edge is free.
+    """
+    length = np.sqrt(((b - a) ** 2).sum(-1))[..., None]
     if rects.shape[0] == 0:
         return np.zeros(length.shape[:-1] + (0,))
-    return clipped_fraction(a, b, rects, open_interior=True) * length
+    enter, leave = np.zeros_like(length), np.ones_like(length)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for axis in (0, 1):
+            origin = a[..., axis, None]
+            inverse = 1.0 / (b[..., axis, None] - origin)
+            t_lo = (rects[:, axis] - origin) * inverse
+            t_hi = (rects[:, axis + 2] - origin) * inverse
+            enter = np.fmax(enter, np.fmin(t_lo, t_hi))
+            leave = np.fmin(leave, np.fmax(t_lo, t_hi))
+    return np.maximum(leave - enter, 0.0) * length
 
 
 def escape_depth(a: np.ndarray, b: np.ndarray, rects: np.ndarray, crossing: np.ndarray) -> np.ndarray:
@@ -88,15 +104,18 @@ def escape_depth(a: np.ndarray, b: np.ndarray, rects: np.ndarray, crossing: np.n
     inside, which is flat along a wall, this grows towards the middle of an
     obstacle and so points a colliding path to the obstacle's nearer end.
     """
-    d = b - a
-    normal = np.stack([-d[..., 1], d[..., 0]], axis=-1)
+    out = np.zeros(crossing.shape)
+    *segment, rect = np.nonzero(crossing)  # usually few: computed for the colliding pairs only
+    if rect.size == 0:
+        return out
+    start, d = a[tuple(segment)], (b - a)[tuple(segment)]
+    normal = np.stack([-d[:, 1], d[:, 0]], axis=-1)
     normal /= np.maximum(np.linalg.norm(normal, axis=-1, keepdims=True), 1e-300)
-    corners = np.stack(
-        [rects[:, [0, 1]], rects[:, [2, 1]], rects[:, [2, 3]], rects[:, [0, 3]]], axis=1
-    )  # (M, 4, 2)
-    offsets = ((corners - a[..., None, None, :]) * normal[..., None, None, :]).sum(-1)  # (..., M, 4)
-    depth = np.minimum(-offsets.min(-1), offsets.max(-1))
-    return np.where(crossing, np.maximum(depth, 0.0), 0.0)
+    r = rects[rect]
+    corners = np.stack([r[:, [0, 1]], r[:, [2, 1]], r[:, [2, 3]], r[:, [0, 3]]], axis=1)  # (C, 4, 2)
+    offsets = ((corners - start[:, None, :]) * normal[:, None, :]).sum(-1)  # (C, 4)
+    out[crossing] = np.maximum(np.minimum(-offsets.min(-1), offsets.max(-1)), 0.0)
+    return out
 
 
 def outside_length(a: np.ndarray, b: np.ndarray, box: np.ndarray) -> np.ndarray:

@@ -109,3 +109,17 @@ def test_clearance_is_the_distance_to_the_nearest_obstacle_or_border():
     path = np.array([[1.0, 2.0], [9.0, 2.0]])  # passes 1 below the cell, 2 above the border
     assert path_clearance(path, CELL, WORLD) == pytest.approx(1.0)
     assert path_clearance(np.array([[1.0, 1.0], [5.0, 5.0]]), CELL, WORLD) == 0.0
+
+
+def test_the_fast_interior_length_agrees_with_plain_liang_barsky_clipping():
+    """Random segments on a half-unit lattice: many run along edges, through corners or have zero length."""
+    from psoviz.geometry import clipped_fraction
+
+    rng = np.random.default_rng(4)
+    a = rng.integers(0, 16, size=(4000, 2)) / 2.0
+    b = np.where(rng.random((4000, 1)) < 0.4, a, rng.integers(0, 16, size=(4000, 2)) / 2.0)
+    b[:1000, 1] = a[:1000, 1]  # horizontal
+    rects = np.array([[1.0, 1.0, 3.0, 2.0], [4.0, 4.0, 5.0, 7.5], [2.0, 5.0, 2.5, 5.5]])
+    expected = clipped_fraction(a, b, rects, open_interior=True) * np.linalg.norm(b - a, axis=-1)[:, None]
+    assert np.allclose(interior_length(a, b, rects), expected, atol=1e-12)
+    assert not np.isnan(interior_length(a, b, rects)).any()
