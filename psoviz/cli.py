@@ -270,3 +270,91 @@ def _sweep_table(summary: list[dict[str, Any]]) -> str:
             f"{_number(row['median_seconds'], 2):>8}"
         )
     return "\n".join(lines)
+
+
+recording_file = click.Path(dir_okay=False, path_type=Path)
+
+
+@main.command()
+@click.argument("recording", type=recording_file)
+@click.option("--json", "as_json", is_flag=True, help="Print the facts as one JSON object.")
+def info(recording: Path, as_json: bool) -> None:
+    """Summarize a .mcap or .rrd RECORDING: run, status, final gbest, streams, size."""
+    from .record.info import format_info, recording_info
+
+    facts = recording_info(recording)
+    click.echo(json.dumps(facts) if as_json else format_info(facts))
+
+
+@main.command()
+@click.argument("a", type=recording_file)
+@click.argument("b", type=recording_file)
+@click.option("--rtol", type=click.FloatRange(min=0), default=None, help="Relative tolerance [default: 1e-9].")
+@click.option("--atol", type=click.FloatRange(min=0), default=None, help="Absolute tolerance [default: 1e-12].")
+@click.option("--strict", is_flag=True, help="Also fail on differing metadata (scenario, seed, versions).")
+@click.option("--json", "as_json", is_flag=True, help="Print the report as one JSON object.")
+def diff(a: Path, b: Path, rtol: float | None, atol: float | None, strict: bool, as_json: bool) -> None:
+    """Compare two recordings; exit 0 if equal within tolerance, 1 if different, 2 on error."""
+    from .diff import DEFAULT_ATOL, DEFAULT_RTOL, diff_recordings
+
+    report = diff_recordings(a, b, rtol=DEFAULT_RTOL if rtol is None else rtol,
+                             atol=DEFAULT_ATOL if atol is None else atol, strict=strict)
+    click.echo(json.dumps(report.to_dict()) if as_json else report.text())
+    sys.exit(0 if report.equal else 1)
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise InputError(f"--size: expected WIDTHxHEIGHT like 1600x900, got {text!r}") from None
+    if width < 64 or height < 64:
+        raise InputError(f"--size: expected at least 64x64 pixels, got {text!r}")
+    return width, height
+
+
+@main.command()
+@click.argument("recording", type=recording_file)
+@click.option("--view", type=click.Choice(["2d", "3d", "metrics", "all"]), default="all", show_default=True)
+@click.option("--iteration", default="last", show_default=True, help="An iteration number, or 'last'.")
+@click.option("--size", default="1600x900", show_default=True, help="Image size in pixels, WIDTHxHEIGHT.")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("figures"),
+              show_default=True)
+@click.option("--gif", "gif_frames", type=click.IntRange(min=2), help="Also write an animation of N frames (2D).")
+def render(recording: Path, view: str, iteration: str, size: str, out_dir: Path, gif_frames: int | None) -> None:
+    """Render PNG figures of a .rrd RECORDING with the real Rerun viewer, headless."""
+    from . import render as rendering
+
+    if iteration == "last":
+        at = None
+    elif iteration.isdigit():
+        at = int(iteration)
+    else:
+        raise InputError(f"--iteration: expected a whole number or 'last', got {iteration!r}")
+    views = ("2d", "3d", "metrics") if view == "all" else (view,)
+    for path in rendering.render(recording, out_dir, views=views, iteration=at, size=_size(size)):
+        click.echo(str(path))
+    if gif_frames:
+        click.echo(str(rendering.animate(recording, out_dir / f"{recording.stem}.gif", frames=gif_frames)))
+
+
+@main.command()
+@click.argument("recording", type=recording_file)
+@click.option("--web", is_flag=True, help="Serve Rerun's web viewer on loopback and print its URL.")
+@click.option("--port", type=click.IntRange(1024, 65535), default=9090, show_default=True, help="Web viewer port.")
+def view(recording: Path, web: bool, port: int) -> None:
+    """Open a .rrd or .mcap RECORDING in the Rerun viewer."""
+    import subprocess
+
+    if not recording.exists():
+        raise InputError(f"{recording}: no such file")
+    from .render import _rerun_executable
+
+    command = _rerun_executable() + [str(recording)]
+    if web:
+        command += ["--web-viewer", "--bind", "127.0.0.1", "--web-viewer-port", str(port)]
+        click.echo(f"serving the web viewer at http://127.0.0.1:{port} (Ctrl-C to stop)", err=True)
+    try:
+        sys.exit(subprocess.call(command))
+    except KeyboardInterrupt:
+        sys.exit(EXIT_INTERRUPTED)
