@@ -348,9 +348,9 @@ def view(recording: Path, web: bool, port: int) -> None:
 
     if not recording.exists():
         raise InputError(f"{recording}: no such file")
-    from .render import _rerun_executable
+    from .render import rerun_command
 
-    command = _rerun_executable() + [str(recording)]
+    command = rerun_command() + [str(recording)]
     if web:
         command += ["--web-viewer", "--bind", "127.0.0.1", "--web-viewer-port", str(port)]
         click.echo(f"serving the web viewer at http://127.0.0.1:{port} (Ctrl-C to stop)", err=True)

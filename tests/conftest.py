@@ -3,11 +3,27 @@
 from __future__ import annotations
 
 import os
+import subprocess
+import tempfile
 from pathlib import Path
 
 import pytest
 
-# Set before anything imports rerun, in this process and in every subprocess a test starts.
+
+def _rerun_analytics_off() -> None:
+    """Rerun's analytics off for this test run and every process it starts, without touching ~/.config.
+
+    Rerun 0.41 reads its opt-out from $XDG_CONFIG_HOME/rerun/analytics.json; `rerun analytics
+    disable` writes it. (RERUN_TELEMETRY_ENABLED only governs its tracing.)
+    """
+    config = Path(tempfile.mkdtemp(prefix="psoviz-test-config-"))
+    os.environ["XDG_CONFIG_HOME"] = str(config)
+    from psoviz.render import rerun_command
+
+    subprocess.run(rerun_command() + ["analytics", "disable"], capture_output=True, timeout=60, check=True)
+
+
+_rerun_analytics_off()
 os.environ.setdefault("RERUN_TELEMETRY_ENABLED", "false")
 os.environ.setdefault("RUST_LOG", "error")
 

@@ -15,6 +15,179 @@ METRICS = "metrics"  # time series, one Scalars entity per metric
 EVENTS = "events"  # TextLog of gbest improvements, rho changes, the stop reason
 RUN = "run"  # the scenario document and the run's status (complete / interrupted)
 # (Rerun recorder: add finer entity paths below this line.)
+# 2D map, static (the WORLD_2D root carries the y-up flip and the particle AnnotationContext).
+MAP_IMAGE = f"{WORLD_2D}/map"  # occupancy image: free space, obstacles, inflated footprint
+MAP_GRID = f"{WORLD_2D}/grid"
+MAP_BORDER = f"{WORLD_2D}/border"
+MAP_OBSTACLES = f"{WORLD_2D}/obstacles"  # Boxes2D outlines, labelled
+MAP_INFLATED = f"{WORLD_2D}/obstacles_inflated"  # only when clearance > 0
+MAP_START = f"{WORLD_2D}/start"
+MAP_GOAL = f"{WORLD_2D}/goal"
+MAP_OPTIMUM = f"{WORLD_2D}/optimum"  # the exact shortest path
+# 2D swarm, one row per recorded iteration; instance i is particle i (class_id i) in every row.
+SWARM_PATHS = f"{WORLD_2D}/swarm/paths"  # LineStrips2D + per-particle cost terms (PARTICLE_VALUES)
+SWARM_WAYPOINTS = f"{WORLD_2D}/swarm/waypoints"  # Points2D, K per particle
+SWARM_VELOCITIES = f"{WORLD_2D}/swarm/velocities"  # Arrows2D at the waypoints
+SWARM_PBEST = f"{WORLD_2D}/swarm/pbest"  # LineStrips2D of personal bests
+GBEST_PATH = f"{WORLD_2D}/gbest"  # LineStrips2D, one strip + the leading particle's index
+# 3D scene (z up): blocks on the floor, the swarm lifted by cost.
+SCENE_FLOOR = f"{WORLD_3D}/floor"
+SCENE_OBSTACLES = f"{WORLD_3D}/obstacles"  # solid Boxes3D
+SCENE_INFLATED = f"{WORLD_3D}/obstacles_inflated"
+SCENE_START = f"{WORLD_3D}/start"
+SCENE_GOAL = f"{WORLD_3D}/goal"
+SCENE_OPTIMUM = f"{WORLD_3D}/optimum"
+SCENE_GBEST = f"{WORLD_3D}/gbest"
+SCENE_SWARM = f"{WORLD_3D}/swarm"  # LineStrips3D, height = cost_height(cost)
+# Run metadata, static.
+RUN_SCENARIO = f"{RUN}/scenario"  # TextDocument: the resolved scenario as YAML
+RUN_STATUS = f"{RUN}/status"  # TextDocument + AnyValues (RUN_STATUS_FIELDS); rewritten at close
+RUN_STATUS_FIELDS = (
+    "status", "scenario", "seed", "particles", "waypoints", "record_every", "stop_reason",
+    "iterations", "iterations_recorded", "gbest_cost", "gbest_length", "optimal_length",
+    "collision_free", "psoviz_version",
+)
+STATUS_INCOMPLETE = "incomplete"  # written at open; left so when the process dies
+STATUS_COMPLETE = "complete"
+STATUS_INTERRUPTED = "interrupted"  # Ctrl-C: the file holds the iterations run so far
+# Time series: one Scalars entity per metric, f"{METRICS}/{name}".
+METRIC_NAMES = (
+    "gbest_cost", "gbest_length", "mean_cost", "median_cost", "diversity", "mean_speed",
+    "feasible_fraction", "rho", "inertia",
+)
+OPTIMAL_LENGTH_SERIES = f"{METRICS}/optimal_length"  # the exact optimum, a flat reference line
+# AnyValues components on SWARM_PATHS, one value per particle.
+PARTICLE_VALUES = ("cost", "length", "collision", "bounds", "pbest_cost", "collision_free")
+
+
+def metric_path(name: str) -> str:
+    """The entity of one time series."""
+    return f"{METRICS}/{name}"
+
 
 # --- MCAP ----------------------------------------------------------------------
 # (MCAP recorder: add topics and schema names below this line.)
+# Plain data only: psoviz/record/mcap_sink.py builds the Protobuf descriptors from it at run
+# time (no protoc, no generated code) and embeds them in every file.
+MCAP_PROFILE = "psoviz"  # Header.profile; readers refuse an MCAP without it
+MCAP_LIBRARY = "psoviz"  # Header.library: pinned, no package versions, so bytes are reproducible
+MCAP_FORMAT_VERSION = 1  # bump when a topic or a field changes meaning
+MCAP_NS_PER_ITERATION = 1_000_000_000  # log/publish time of iteration i is i seconds after t=0
+MCAP_RUN_METADATA = "psoviz.run"  # Metadata record written at close: complete, stop_reason, ...
+
+TOPIC_RUN = "/psoviz/run"  # psoviz.Run, once at t=0: scenario, seed, versions, optimum
+TOPIC_SWARM = "/psoviz/swarm"  # psoviz.Swarm, every recorded iteration: the whole swarm, exact
+TOPIC_GBEST = "/psoviz/gbest"  # psoviz.GlobalBest, every iteration
+TOPIC_METRICS = "/psoviz/metrics"  # psoviz.Metrics, every iteration
+TOPIC_SUMMARY = "/psoviz/summary"  # psoviz.Summary, once at close (also when interrupted)
+TOPIC_EVENTS = "/psoviz/events"  # foxglove.Log, one message per event
+TOPIC_POINTS = "/psoviz/swarm/points"  # foxglove.PointCloud, every recorded iteration: waypoints
+TOPIC_SCENE_WORLD = "/psoviz/scene/world"  # foxglove.SceneUpdate, once: border, obstacles, start, goal, optimum
+TOPIC_SCENE_GBEST = "/psoviz/scene/gbest"  # foxglove.SceneUpdate, whenever the global best changes
+# The same scene drawn in dots, for viewers that do not draw SceneUpdate (Rerun):
+TOPIC_SCENE_WORLD_POINTS = "/psoviz/scene/world/points"  # foxglove.PointCloud, once
+TOPIC_SCENE_GBEST_POINTS = "/psoviz/scene/gbest/points"  # foxglove.PointCloud, whenever the global best changes
+SCENE_FRAME = "world"  # frame_id of the Foxglove messages
+
+PROTO_PACKAGE = "psoviz"
+PROTO_FILE = "psoviz/recording.proto"
+# message -> fields (name, number, type). "repeated double" is packed (proto3): arrays are
+# flattened row-major, e.g. Swarm.positions is (particles, waypoints, 2) as [p][k][x, y].
+PROTO_MESSAGES: dict[str, tuple[tuple[str, int, str], ...]] = {
+    "NamedValues": (("name", 1, "string"), ("values", 2, "repeated double")),
+    "NamedValue": (("name", 1, "string"), ("value", 2, "double")),
+    "Run": (
+        ("format_version", 1, "uint32"),
+        ("scenario_name", 2, "string"),
+        ("scenario_json", 3, "string"),  # Scenario.to_dict(), resolved, as sorted JSON
+        ("seed", 4, "uint64"),
+        ("psoviz_version", 5, "string"),
+        ("numpy_version", 6, "string"),
+        ("python_version", 7, "string"),
+        ("mode", 8, "string"),
+        ("particles", 9, "uint32"),
+        ("waypoints", 10, "uint32"),
+        ("iteration_limit", 11, "uint32"),
+        ("record_every", 12, "uint32"),
+        ("width", 13, "double"),
+        ("height", 14, "double"),
+        ("start", 15, "repeated double"),  # [x, y]
+        ("goal", 16, "repeated double"),  # [x, y]
+        ("clearance", 17, "double"),
+        ("obstacles", 18, "repeated double"),  # (M, 4) xmin, ymin, xmax, ymax, not inflated
+        ("optimum_path", 19, "repeated double"),  # (P, 2)
+        ("optimum_length", 20, "double"),  # inf when the goal is unreachable
+        ("optimum_method", 21, "string"),
+        ("cost_terms", 22, "repeated string"),  # names of Swarm.terms, in order
+    ),
+    "Swarm": (
+        ("iteration", 1, "uint32"),
+        ("particles", 2, "uint32"),  # n
+        ("waypoints", 3, "uint32"),  # K
+        ("positions", 4, "repeated double"),  # (n, K, 2)
+        ("velocities", 5, "repeated double"),  # (n, K, 2)
+        ("costs", 6, "repeated double"),  # (n,) total cost = sum of the terms
+        ("terms", 7, "repeated NamedValues"),  # each (n,): length, collision, bounds
+        ("pbest_positions", 8, "repeated double"),  # (n, K, 2)
+        ("pbest_costs", 9, "repeated double"),  # (n,)
+        ("pbest_lengths", 10, "repeated double"),  # (n,)
+    ),
+    "GlobalBest": (
+        ("iteration", 1, "uint32"),
+        ("index", 2, "uint32"),  # tau: the particle whose personal best is the global best
+        ("position", 3, "repeated double"),  # (K, 2)
+        ("cost", 4, "double"),
+        ("length", 5, "double"),
+        ("rho", 6, "double"),  # GCPSO search radius for the next step
+        ("path", 7, "repeated double"),  # (P, 2) start, waypoints (or cells), goal
+        ("collision_free", 8, "bool"),
+        ("inertia", 9, "double"),  # omega used to reach this state
+        ("successes", 10, "uint32"),
+        ("failures", 11, "uint32"),
+        ("stall", 12, "uint32"),
+    ),
+    "Metrics": (
+        ("iteration", 1, "uint32"),
+        ("gbest_cost", 2, "double"),
+        ("gbest_length", 3, "double"),
+        ("mean_cost", 4, "double"),
+        ("median_cost", 5, "double"),
+        ("diversity", 6, "double"),
+        ("mean_speed", 7, "double"),
+        ("feasible_fraction", 8, "double"),
+        ("rho", 9, "double"),
+        ("inertia", 10, "double"),
+        ("other", 15, "repeated NamedValue"),  # any metric not listed above, by name
+    ),
+    "Summary": (
+        ("iteration", 1, "uint32"),  # the last iteration run
+        ("complete", 2, "bool"),  # false when the run was interrupted
+        ("stop_reason", 3, "string"),  # "iteration limit", "converged" or "interrupted"
+        ("cost", 4, "double"),
+        ("path", 5, "repeated double"),  # (P, 2) the global best's path
+        ("path_length", 6, "double"),
+        ("collision_free", 7, "bool"),
+        ("collision_length", 8, "double"),
+        ("out_of_bounds_length", 9, "double"),
+        ("smoothness", 10, "double"),
+        ("clearance", 11, "double"),
+        ("optimal_length", 12, "double"),
+        ("gap_percent", 13, "double"),  # NaN when not comparable
+        ("first_feasible_iteration", 14, "int32"),  # -1: never collision-free
+        ("swarm_messages", 15, "uint32"),  # messages written on TOPIC_SWARM
+    ),
+}
+# topic -> message type (psoviz.* built from PROTO_MESSAGES, foxglove.* from foxglove-schemas-protobuf)
+MCAP_TOPICS: dict[str, str] = {
+    TOPIC_RUN: "psoviz.Run",
+    TOPIC_SWARM: "psoviz.Swarm",
+    TOPIC_GBEST: "psoviz.GlobalBest",
+    TOPIC_METRICS: "psoviz.Metrics",
+    TOPIC_SUMMARY: "psoviz.Summary",
+    TOPIC_EVENTS: "foxglove.Log",
+    TOPIC_POINTS: "foxglove.PointCloud",
+    TOPIC_SCENE_WORLD: "foxglove.SceneUpdate",
+    TOPIC_SCENE_GBEST: "foxglove.SceneUpdate",
+    TOPIC_SCENE_WORLD_POINTS: "foxglove.PointCloud",
+    TOPIC_SCENE_GBEST_POINTS: "foxglove.PointCloud",
+}

@@ -1,0 +1,844 @@
+"""Pictures of a recording from the real Rerun viewer, headless, on any machine with Vulkan.
+
+The one module that drives the viewer (STYLE.md, point 12). Each view is shot by its own
+headless viewer process::
+
+    rerun --headless --window-size WxH --port N -      # the .rrd, then a blueprint, on stdin
+
+The recording goes in on stdin (a path is loaded lazily and shows only the static data),
+followed by a one-view blueprint with every panel hidden, saved under the recording's
+application id. Since the viewer ingests its stdin in order, the blueprint's view showing
+up also means the whole recording is in. Then the experimental ``ViewerClient`` moves the
+time cursor (``set_time(..., play_state="paused")``) and takes a screenshot of the view
+alone (``take_screenshot(view_id)``). Measured on 2 cores with llvmpipe: a viewer starts
+and loads in 0.2-0.6 s; a shot takes 0.2-0.7 s at 1600x900 and 0.04-0.3 s at 800x450
+(more particles, more lines). One view at many iterations (an animation) costs one start.
+
+Screenshots through the client come at one pixel per point; the view is smaller than the
+window by the viewer's own chrome, so the window is grown by that margin and a picture
+comes out at exactly the requested size.
+
+Why not ``rerun --headless --screenshot-to out.png - < run.rrd``: it works (about 0.9 s,
+at twice the window size, without the top band), but it shows the last iteration only
+and needs one process per view; the client gives any iteration and many frames per process,
+and one code path keeps every picture alike.
+
+Without a GPU, Mesa's software Vulkan driver (Debian: ``mesa-vulkan-drivers``) provides
+the "llvmpipe" adapter. Without any Vulkan adapter the viewer panics on its first frame
+("Failed to get render context", exit code 102); that becomes :class:`NoAdapterError`,
+a :class:`RenderError` whose message says what to install.
+
+Example::
+
+    from psoviz.render import render, animate
+    render("run.rrd", "figures/")                     # figures/run-2d.png, run-3d.png, run-metrics.png
+    render("run.rrd", "figures/", views=["2d"], iteration=10, size=(800, 800))
+    animate("run.rrd", "figures/run.gif", frames=30)  # needs Pillow
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+from .errors import InputError, PsovizError, RecordingError
+from .record import schema
+
+__all__ = [
+    "VIEWS",
+    "NoAdapterError",
+    "RenderError",
+    "RecordingInfo",
+    "Viewer",
+    "animate",
+    "camera_3d",
+    "check_renderer",
+    "frame_iterations",
+    "make_gif",
+    "read_recording_info",
+    "render",
+]
+
+VIEWS = ("2d", "3d", "metrics")
+DEFAULT_SIZE = (1600, 900)
+MAX_SIZE = 8192
+INSTALL_HINT = "apt-get install mesa-vulkan-drivers"
+
+# Window size minus view size, in points, with every panel hidden and no view title bar
+# (measured with rerun 0.41: a 37-point band at the top, a 3.5-point margin around the view).
+# Corrected from the first screenshot if another version lays the window out differently.
+_CHROME_GUESS = (7, 43)
+_chrome: tuple[int, int] | None = None
+
+# What the viewer prints when it cannot render (no Vulkan adapter; the GL fallback fails too).
+_NO_ADAPTER_SIGNS = ("failed to get render context", "no graphics adapter", "no suitable adapter")
+
+
+class RenderError(PsovizError, RuntimeError):
+    """The headless viewer cannot run or cannot take a picture."""
+
+    exit_code = 2
+
+
+class NoAdapterError(RenderError):
+    """No graphics adapter: the viewer cannot render on this machine at all."""
+
+
+# --- what a picture needs to know about a recording --------------------------------
+
+
+@dataclass(frozen=True)
+class RecordingInfo:
+    """Facts read from an .rrd before showing it: ids, iterations, world size."""
+
+    application_id: str
+    recording_id: str
+    first_iteration: int
+    last_iteration: int
+    width: float
+    height: float
+    start: tuple[float, float] | None  # None when the recording does not say
+    entities: frozenset[str]  # entity paths, each with a leading "/"
+
+
+def read_recording_info(recording: str | Path) -> RecordingInfo:
+    """Read ids, the recorded iteration range and the world's size from ``recording``.
+
+    The world's size comes from the scenario document (``schema.RUN_SCENARIO``), or else
+    from the map border (``schema.MAP_BORDER``). Raises
+    :class:`~psoviz.errors.RecordingError` for a file that is not a psoviz recording.
+    """
+    import rerun as rr
+
+    path = Path(recording)
+    if not path.is_file():
+        raise RecordingError(f"{path}: no such recording")
+    try:
+        reader = rr.chunk.RrdReader(str(path))
+        stores = reader.recordings()
+        summary = reader.store().summary()
+    except Exception as exc:  # noqa: BLE001 - the SDK raises several kinds for a bad file
+        raise RecordingError(f"{path}: not a readable Rerun recording ({exc})") from exc
+    if not stores:
+        raise RecordingError(f"{path}: holds no recording (a blueprint file?)")
+    store = stores[0]
+    entities = frozenset(line.split(" ", 1)[0] for line in summary.splitlines() if line)
+    if f"/{schema.WORLD_2D}" not in entities and not any(e.startswith(f"/{schema.WORLD_2D}/") for e in entities):
+        raise RecordingError(f"{path}: not a psoviz recording (no /{schema.WORLD_2D} entities)")
+
+    first, last = _iteration_range(reader, store, path)
+    size, start = _world_size(reader, store, entities)
+    if size is None:
+        raise RecordingError(
+            f"{path}: cannot tell the world's size (neither /{schema.RUN_SCENARIO} nor /{schema.MAP_BORDER})"
+        )
+    return RecordingInfo(
+        application_id=str(store.application_id),
+        recording_id=str(store.recording_id),
+        first_iteration=first,
+        last_iteration=last,
+        width=size[0],
+        height=size[1],
+        start=start,
+        entities=entities,
+    )
+
+
+def _iteration_range(reader: Any, store: Any, path: Path) -> tuple[int, int]:
+    import pyarrow.compute as pc
+
+    lows, highs = [], []
+    # The metrics are small and written at every recorded iteration; any entity will do else.
+    for content in (f"/{schema.METRICS}/**", "/**"):
+        for chunk in reader.stream(store=store).filter(has_timeline=schema.TIMELINE, content=content).to_chunks():
+            column = chunk.to_record_batch().column(schema.TIMELINE)
+            if len(column):
+                lows.append(pc.min(column).as_py())
+                highs.append(pc.max(column).as_py())
+        if highs:
+            break
+    if not highs:
+        raise RecordingError(f"{path}: no data on the '{schema.TIMELINE}' timeline")
+    return int(min(lows)), int(max(highs))
+
+
+def _static_column(reader: Any, store: Any, entity: str, suffix: str) -> list[Any]:
+    values: list[Any] = []
+    for chunk in reader.stream(store=store).filter(content=f"/{entity}").to_chunks():
+        batch = chunk.to_record_batch()
+        for name in batch.schema.names:
+            if name.endswith(suffix):
+                values.extend(v for v in batch.column(name).to_pylist() if v is not None)
+    return values
+
+
+def _world_size(
+    reader: Any, store: Any, entities: frozenset[str]
+) -> tuple[tuple[float, float] | None, tuple[float, float] | None]:
+    start = None
+    if f"/{schema.RUN_SCENARIO}" in entities:
+        import yaml
+
+        for text in _static_column(reader, store, schema.RUN_SCENARIO, ":text"):
+            try:
+                document = yaml.safe_load(text[0] if isinstance(text, list) else text)
+            except yaml.YAMLError:
+                continue
+            size = _size_of(document)
+            if size is not None:
+                if isinstance(document.get("start"), (list, tuple)) and len(document["start"]) == 2:
+                    start = (float(document["start"][0]), float(document["start"][1]))
+                return size, start
+    if f"/{schema.MAP_BORDER}" in entities:
+        points = [
+            p
+            for strips in _static_column(reader, store, schema.MAP_BORDER, ":strips")
+            for strip in strips
+            for p in strip
+        ]
+        if points:
+            xs, ys = [p[0] for p in points], [p[1] for p in points]
+            if max(xs) > min(xs) and max(ys) > min(ys):
+                return (float(max(xs)), float(max(ys))), start
+    return None, start
+
+
+def _size_of(document: Any) -> tuple[float, float] | None:
+    if not isinstance(document, dict):
+        return None
+    if "width" in document and "height" in document:
+        return float(document["width"]), float(document["height"])
+    grid = document.get("grid")
+    if isinstance(grid, (int, float)) and not isinstance(grid, bool):
+        return float(grid), float(grid)
+    if isinstance(grid, (list, tuple)) and len(grid) == 2:
+        return float(grid[0]), float(grid[1])
+    return None
+
+
+# --- one blueprint per view ------------------------------------------------------------
+
+
+def view_name(view: str) -> str:
+    """The name the view carries in its blueprint (how the viewer's state reports it)."""
+    return f"psoviz-{view}"
+
+
+def camera_3d(info: RecordingInfo) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """(eye position, look target): oblique from the start's corner, at the grid's centre.
+
+    The eye sits behind the start's corner, turned 30 degrees off the start-goal diagonal
+    (so a path along the diagonal is not foreshortened), 35 degrees above the floor.
+    """
+    w, h = info.width, info.height
+    sx, sy = info.start if info.start is not None else (0.0, 0.0)
+    corner = (0.0 if sx <= w / 2 else w, 0.0 if sy <= h / 2 else h)
+    extent = max(w, h)
+    target = (w / 2, h / 2, 0.05 * extent)
+    azimuth = math.atan2(corner[1] - h / 2, corner[0] - w / 2) + math.radians(30.0)
+    elevation = math.radians(35.0)
+    distance = 1.3 * extent
+    eye = (
+        target[0] + distance * math.cos(elevation) * math.cos(azimuth),
+        target[1] + distance * math.cos(elevation) * math.sin(azimuth),
+        target[2] + distance * math.sin(elevation),
+    )
+    return eye, target
+
+
+def blueprint(view: str, info: RecordingInfo) -> Any:
+    """A blueprint holding one view and no panels: the figure alone.
+
+    Particle labels ("particle 17", from the recording's AnnotationContext) are hidden:
+    with a swarm they pile up into an unreadable cloud.
+    """
+    import rerun as rr
+    import rerun.blueprint as rrb
+
+    margin = 0.03 * max(info.width, info.height)
+    if view == "2d":
+        # Seen from "/", so that the y-up flip logged on the WORLD_2D root applies.
+        part = rrb.Spatial2DView(
+            origin="/",
+            contents=f"/{schema.WORLD_2D}/**",
+            name=view_name(view),
+            titlebar=False,
+            visual_bounds=rrb.VisualBounds2D(
+                x_range=[-margin, info.width + margin], y_range=[-margin, info.height + margin]
+            ),
+            overrides={
+                f"/{schema.SWARM_PATHS}": rr.LineStrips2D.from_fields(show_labels=False),
+                f"/{schema.SWARM_WAYPOINTS}": rr.Points2D.from_fields(show_labels=False),
+                f"/{schema.SWARM_VELOCITIES}": rr.Arrows2D.from_fields(show_labels=False),
+            },
+        )
+    elif view == "3d":
+        eye, target = camera_3d(info)
+        part = rrb.Spatial3DView(
+            origin=f"/{schema.WORLD_3D}",
+            name=view_name(view),
+            titlebar=False,
+            eye_controls=rrb.EyeControls3D(position=eye, look_target=target, eye_up=[0.0, 0.0, 1.0]),
+            # The recording draws its own floor grid; the viewer's endless one only adds noise.
+            line_grid=rrb.LineGrid3D(visible=f"/{schema.SCENE_FLOOR}" not in info.entities),
+            overrides={f"/{schema.SCENE_SWARM}": rr.LineStrips3D.from_fields(show_labels=False)},
+        )
+    elif view == "metrics":
+        wanted = [f"/{schema.metric_path('gbest_length')}", f"/{schema.OPTIMAL_LENGTH_SERIES}"]
+        present = [e for e in wanted if e in info.entities]
+        part = rrb.TimeSeriesView(
+            origin=f"/{schema.METRICS}",
+            contents=present if present else f"/{schema.METRICS}/**",
+            name=view_name(view),
+            titlebar=False,
+            defaults=[rr.SeriesLines.from_fields(widths=2.5)],
+            plot_legend=rrb.PlotLegend(corner="RightTop", visible=True),
+        )
+    else:
+        raise InputError(f"unknown view {view!r}: expected one of {', '.join(VIEWS)}")
+    return rrb.Blueprint(
+        part,
+        rrb.BlueprintPanel(state="hidden"),
+        rrb.SelectionPanel(state="hidden"),
+        rrb.TimePanel(state="hidden", play_state="following"),
+        rrb.TopPanel(state="hidden"),
+        auto_views=False,
+    )
+
+
+# --- the viewer process ----------------------------------------------------------------
+
+
+def rerun_command() -> list[str]:
+    """The viewer binary itself (not the Python wrapper on PATH), or the wrapper as a fallback."""
+    try:
+        import rerun_cli
+
+        binary = Path(rerun_cli.__file__).with_name("rerun.exe" if sys.platform.startswith("win") else "rerun")
+        if binary.is_file() and os.access(binary, os.X_OK):
+            return [str(binary)]
+    except ImportError:
+        pass
+    found = shutil.which("rerun")
+    if found is None:
+        raise RenderError("the Rerun viewer is not installed: pip install rerun-sdk")
+    return [found]
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _viewer_env(home: Path) -> dict[str, str]:
+    """RUST_LOG=error (no toasts), a private runtime dir, analytics off in a private config."""
+    runtime, config, data = home / "runtime", home / "config", home / "data"
+    runtime.mkdir(mode=0o700)
+    (config / "rerun").mkdir(parents=True)
+    analytics = config / "rerun" / "analytics.json"
+    analytics.write_text(
+        json.dumps(
+            {
+                "analytics_enabled": False,
+                "analytics_id": "0" * 32,
+                "metadata": {},
+                "config_file_path": str(analytics),
+                "data_dir_path": str(data / "rerun" / "analytics"),
+            }
+        )
+    )
+    env = dict(os.environ)
+    env.update(RUST_LOG="error", XDG_RUNTIME_DIR=str(runtime), XDG_CONFIG_HOME=str(config))
+    env.pop("RERUN_PANIC_ON_WARN", None)
+    return env
+
+
+def _explain_failure(returncode: int | None, stderr: str) -> RenderError:
+    """Turn a dead viewer's exit code and stderr into one line saying what to do."""
+    text = stderr.lower()
+    no_adapter = any(sign in text for sign in _NO_ADAPTER_SIGNS) or (
+        "panicked" in text and any(word in text for word in ("adapter", "vulkan", "wgpu", "surface"))
+    )
+    if no_adapter:
+        return NoAdapterError(
+            "no Vulkan adapter for the headless Rerun viewer; without a GPU install Mesa's "
+            f"software driver ({INSTALL_HINT})"
+        )
+    lines = [line.strip() for line in stderr.splitlines() if line.strip() and not line[:1].isspace()]
+    detail = next((line for line in lines if "panicked" in line), lines[-1] if lines else "no output")
+    return RenderError(f"the headless Rerun viewer stopped (exit code {returncode}): {detail}")
+
+
+class _Process:
+    """One headless viewer: its own process group, private home, and a connected client.
+
+    ``files`` are written one after another to its stdin (the recording, then a blueprint).
+    """
+
+    def __init__(self, home: Path, window: tuple[int, int], files: Sequence[Path], timeout: float):
+        import rerun.experimental as rrx
+
+        home.mkdir(parents=True)
+        self.home = home
+        self.stderr_path = home / "stderr.txt"
+        port = _free_port()
+        command = rerun_command() + [
+            "--headless",
+            "--hide-welcome-screen",
+            "--window-size",
+            f"{window[0]}x{window[1]}",
+            "--port",
+            str(port),
+        ] + (["-"] if files else [])
+        with open(self.stderr_path, "wb") as stderr:
+            try:
+                self.process: subprocess.Popen[bytes] | None = subprocess.Popen(
+                    command,
+                    stdin=subprocess.PIPE if files else subprocess.DEVNULL,
+                    stdout=subprocess.DEVNULL,
+                    stderr=stderr,
+                    env=_viewer_env(home),
+                    start_new_session=True,
+                )
+            except OSError as exc:
+                raise RenderError(f"cannot start the Rerun viewer ({command[0]}): {exc}") from exc
+        if files:
+            threading.Thread(target=_feed, args=(self.process, list(files)), daemon=True).start()
+        try:
+            self.client = self._connect(rrx, f"rerun+http://127.0.0.1:{port}/proxy", timeout)
+        except BaseException:
+            self.close()
+            raise
+
+    def _connect(self, rrx: Any, url: str, timeout: float) -> Any:
+        deadline = time.monotonic() + timeout
+        last: Exception | None = None
+        while time.monotonic() < deadline:
+            self.check_alive()
+            try:
+                client = rrx.ViewerClient.connect(url)
+                client.get_state()
+                return client
+            except Exception as exc:  # noqa: BLE001 - not listening yet
+                last = exc
+                time.sleep(0.05)
+        raise RenderError(f"the headless Rerun viewer did not answer within {timeout:g} s ({last})")
+
+    def check_alive(self) -> None:
+        process = self.process
+        if process is None:
+            raise RenderError("the viewer is closed")
+        if process.poll() is not None:
+            raise _explain_failure(process.returncode, self.stderr())
+
+    def failure(self, what: str) -> RenderError:
+        """The error to raise after a client call failed: the viewer's death if it died."""
+        process = self.process
+        if process is not None:
+            try:
+                process.wait(timeout=2.0)  # a panicking viewer takes a moment to exit
+            except subprocess.TimeoutExpired:
+                return RenderError(what)
+            return _explain_failure(process.returncode, self.stderr())
+        return RenderError(what)
+
+    def stderr(self) -> str:
+        try:
+            return self.stderr_path.read_text(errors="replace")
+        except OSError:
+            return ""
+
+    def close(self) -> None:
+        process, self.process = self.process, None
+        self.client = None
+        if process is not None:
+            _kill_group(process)
+
+
+class Viewer:
+    """A headless viewer showing one view of one recording; a context manager.
+
+    ``shot(iteration)`` returns the view at that iteration as PNG bytes of exactly ``size``.
+    The viewer runs in its own process group, killed on ``close`` (safe to call twice).
+    ``timeout`` bounds the viewer's start and the loading of the recording, in seconds.
+    """
+
+    def __init__(
+        self,
+        recording: str | Path,
+        view: str = "2d",
+        size: tuple[int, int] = DEFAULT_SIZE,
+        *,
+        info: RecordingInfo | None = None,
+        timeout: float = 60.0,
+    ):
+        if view not in VIEWS:
+            raise InputError(f"unknown view {view!r}: expected one of {', '.join(VIEWS)}")
+        self.recording = Path(recording)
+        self.view = view
+        self.size = _check_size(size)
+        self.info = info if info is not None else read_recording_info(self.recording)
+        self.timeout = float(timeout)
+        self._process: _Process | None = None
+        self._view_id: str | None = None
+        self._starts = 0
+        self._home: Path | None = Path(tempfile.mkdtemp(prefix="psoviz-render-"))
+        try:
+            self._blueprint = self._home / f"{view}.rbl"
+            blueprint(view, self.info).save(self.info.application_id, str(self._blueprint))
+            self._start(_chrome or _CHROME_GUESS)
+        except BaseException:
+            self.close()
+            raise
+
+    # lifecycle
+
+    def __enter__(self) -> "Viewer":
+        return self
+
+    def __exit__(self, *exc_info: Any) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Kill the viewer's process group and remove its private files."""
+        process, self._process = self._process, None
+        if process is not None:
+            process.close()
+        home, self._home = self._home, None
+        if home is not None:
+            shutil.rmtree(home, ignore_errors=True)
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001 - interpreter shutdown
+            pass
+
+    # pictures
+
+    def shot(self, iteration: int | None = None) -> bytes:
+        """The view at ``iteration`` (None: the last recorded one), as PNG bytes of ``size``.
+
+        With ``record_every > 1`` an iteration between two recorded ones shows the
+        latest recorded one before it.
+        """
+        global _chrome
+        target = self._iteration(iteration)
+        png = self._take(target)
+        got = _png_size(png)
+        if got != self.size:
+            # Another viewer version, another layout: learn its chrome, restart once.
+            chrome = (self._window[0] - got[0], self._window[1] - got[1])
+            if chrome != (_chrome or _CHROME_GUESS) and all(0 <= c < 400 for c in chrome):
+                _chrome = chrome
+                self._stop_process()
+                self._start(chrome)
+                png = self._take(target)
+                got = _png_size(png)
+            if got != self.size:
+                png = _fit(png, self.size)
+        return png
+
+    def save(self, out: str | Path, iteration: int | None = None) -> Path:
+        """Write the view at ``iteration`` to the PNG file ``out``."""
+        out = Path(out)
+        out.write_bytes(self.shot(iteration))
+        return out
+
+    # internals
+
+    def _iteration(self, iteration: int | None) -> int:
+        return _check_iteration(self.info, iteration, self.recording)
+
+    def _take(self, iteration: int) -> bytes:
+        process = self._process
+        if process is None or process.client is None:
+            raise RenderError("the viewer is closed")
+        try:
+            process.client.set_time(schema.TIMELINE, sequence=iteration, play_state="paused")
+            return bytes(process.client.take_screenshot(self._view_id))
+        except Exception as exc:  # noqa: BLE001 - the client raises ConnectionError, RuntimeError...
+            raise process.failure(f"{self.recording}: screenshot at iteration {iteration} failed: {exc}") from exc
+
+    def _stop_process(self) -> None:
+        process, self._process = self._process, None
+        if process is not None:
+            process.close()
+
+    def _start(self, chrome: tuple[int, int]) -> None:
+        if self._home is None:
+            raise RenderError("the viewer is closed")
+        self._starts += 1
+        self._window = (self.size[0] + chrome[0], self.size[1] + chrome[1])
+        self._process = _Process(
+            self._home / f"viewer{self._starts}", self._window, [self.recording, self._blueprint], self.timeout
+        )
+        self._view_id = self._wait_until_loaded(self._process)
+
+    def _wait_until_loaded(self, process: _Process) -> str:
+        """Wait for the blueprint's view (it comes after the recording) and the last iteration."""
+        name = view_name(self.view)
+        deadline = time.monotonic() + self.timeout
+        state = None
+        while time.monotonic() < deadline:
+            process.check_alive()
+            try:
+                state = process.client.get_state()
+            except Exception as exc:  # noqa: BLE001
+                raise process.failure(f"{self.recording}: the viewer stopped answering: {exc}") from exc
+            views = [v for v in state.views if v.name == name]
+            if views and _has_iteration(state, self.info.last_iteration):
+                return str(views[0].view_id)
+            time.sleep(0.05)
+        raise RenderError(f"{self.recording}: not loaded by the headless viewer within {self.timeout:g} s")
+
+
+def _check_iteration(info: RecordingInfo, iteration: int | None, recording: Path) -> int:
+    """``iteration`` if the recording has it; None means the last recorded one."""
+    if iteration is None:
+        return info.last_iteration
+    if isinstance(iteration, bool) or not isinstance(iteration, int):
+        raise InputError(f"iteration: expected a whole number, got {iteration!r}")
+    if not info.first_iteration <= iteration <= info.last_iteration:
+        raise InputError(
+            f"iteration {iteration} is not in {recording} "
+            f"(iterations {info.first_iteration}..{info.last_iteration})"
+        )
+    return iteration
+
+
+def _has_iteration(state: Any, last: int) -> bool:
+    for recording in state.recordings:
+        if recording.store_id != state.active_recording:
+            continue
+        for timeline in recording.timelines:
+            if timeline.name == schema.TIMELINE and timeline.end is not None and timeline.end >= last:
+                return True
+    return False
+
+
+def _feed(process: subprocess.Popen[bytes], files: Sequence[Path]) -> None:
+    """Write the files, one after another, to the viewer's stdin, then close it."""
+    pipe = process.stdin
+    if pipe is None:
+        return
+    try:
+        for path in files:
+            with open(path, "rb") as source:
+                shutil.copyfileobj(source, pipe, 1 << 20)
+    except (OSError, ValueError):
+        pass  # the viewer died (BrokenPipeError) or was closed: whoever waits for it reports it
+    finally:
+        try:
+            pipe.close()
+        except OSError:
+            pass
+
+
+def _kill_group(process: subprocess.Popen[bytes]) -> None:
+    """SIGTERM the viewer's process group, SIGKILL what is left; reap the launcher."""
+    try:
+        os.killpg(process.pid, signal.SIGTERM)
+    except (ProcessLookupError, PermissionError):
+        pass
+    try:
+        process.wait(timeout=3.0)
+    except subprocess.TimeoutExpired:
+        pass
+    try:  # whatever else of the group is left (the wrapper's child, if a wrapper ran)
+        os.killpg(process.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+    try:
+        process.wait(timeout=3.0)
+    except subprocess.TimeoutExpired:
+        pass
+    if process.stdin is not None:
+        try:
+            process.stdin.close()
+        except OSError:
+            pass
+
+
+def _check_size(size: Any) -> tuple[int, int]:
+    try:
+        w, h = size
+    except (TypeError, ValueError):
+        raise InputError(f"size: expected (width, height), got {size!r}") from None
+    if any(isinstance(v, bool) or not isinstance(v, int) or not 16 <= v <= MAX_SIZE for v in (w, h)):
+        raise InputError(f"size: expected two whole numbers of pixels in 16..{MAX_SIZE}, got {size!r}")
+    return int(w), int(h)
+
+
+def _png_size(png: bytes) -> tuple[int, int]:
+    if png[:8] != b"\x89PNG\r\n\x1a\n" or png[12:16] != b"IHDR":
+        raise RenderError("the viewer's screenshot is not a PNG")
+    return int.from_bytes(png[16:20], "big"), int.from_bytes(png[20:24], "big")
+
+
+def _fit(png: bytes, size: tuple[int, int]) -> bytes:
+    """Crop (or pad) the screenshot around its centre to ``size``; scale only if far off."""
+    Image = _pillow("resizing a screenshot to the requested size")
+    image = Image.open(io.BytesIO(png)).convert("RGB")
+    w, h = image.size
+    if abs(w - size[0]) > 32 or abs(h - size[1]) > 32:
+        image = image.resize(size, Image.LANCZOS)
+    else:
+        canvas = Image.new("RGB", size, image.getpixel((0, 0)))
+        canvas.paste(image, ((size[0] - w) // 2, (size[1] - h) // 2))
+        image = canvas
+    out = io.BytesIO()
+    image.save(out, format="PNG")
+    return out.getvalue()
+
+
+def _pillow(purpose: str) -> Any:
+    try:
+        from PIL import Image
+    except ImportError:
+        raise RenderError(f"{purpose} needs Pillow: pip install pillow") from None
+    return Image
+
+
+# --- public entry points ---------------------------------------------------------------
+
+
+def check_renderer(timeout: float = 30.0) -> None:
+    """Raise :class:`RenderError` unless the headless viewer can render here (e.g. no Vulkan).
+
+    Starts a viewer with nothing loaded and takes one screenshot (about 0.5 s).
+    """
+    with tempfile.TemporaryDirectory(prefix="psoviz-render-") as home:
+        process = _Process(Path(home) / "viewer", (64, 64), [], timeout)
+        try:
+            try:
+                _png_size(bytes(process.client.take_screenshot()))
+            except RenderError:
+                raise
+            except Exception as exc:  # noqa: BLE001
+                raise process.failure(f"the headless Rerun viewer cannot take a screenshot: {exc}") from exc
+        finally:
+            process.close()
+
+
+def render(
+    recording: str | Path,
+    out_dir: str | Path,
+    views: Iterable[str] = VIEWS,
+    iteration: int | None = None,
+    size: tuple[int, int] = DEFAULT_SIZE,
+    *,
+    timeout: float = 60.0,
+) -> list[Path]:
+    """Write one PNG per view of ``recording`` at ``iteration`` (None: the last), ``size`` pixels.
+
+    Files are named ``<recording stem>-<view>.png`` (``-<iteration>`` added when one is
+    given) in ``out_dir``, created if needed. Views: ``"2d"`` the map from above, ``"3d"``
+    blocks and paths from the start's corner, ``"metrics"`` gbest length against the optimum.
+    """
+    views = list(views)
+    for view in views:
+        if view not in VIEWS:
+            raise InputError(f"unknown view {view!r}: expected one of {', '.join(VIEWS)}")
+    if not views:
+        raise InputError("views: expected at least one of " + ", ".join(VIEWS))
+    size = _check_size(size)
+    recording = Path(recording)
+    info = read_recording_info(recording)
+    _check_iteration(info, iteration, recording)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    suffix = "" if iteration is None else f"-{iteration}"
+    written = []
+    for view in dict.fromkeys(views):
+        with Viewer(recording, view, size, info=info, timeout=timeout) as viewer:
+            written.append(viewer.save(out_dir / f"{recording.stem}-{view}{suffix}.png", iteration))
+    return written
+
+
+def frame_iterations(info: RecordingInfo, frames: int) -> list[int]:
+    """``frames`` iterations spread evenly from the first to the last, both included."""
+    if isinstance(frames, bool) or not isinstance(frames, int) or frames < 1:
+        raise InputError(f"frames: expected a whole number >= 1, got {frames!r}")
+    first, last = info.first_iteration, info.last_iteration
+    if frames == 1 or last == first:
+        return [last]
+    count = min(frames, last - first + 1)
+    return sorted({round(first + (last - first) * i / (count - 1)) for i in range(count)})
+
+
+def animate(
+    recording: str | Path,
+    out: str | Path,
+    view: str = "2d",
+    iterations: Sequence[int] | None = None,
+    *,
+    frames: int = 30,
+    size: tuple[int, int] = (800, 450),
+    fps: float = 10.0,
+    timeout: float = 60.0,
+) -> Path:
+    """An animated GIF of one view over ``iterations`` (default: ``frames`` spread evenly).
+
+    One viewer shows every frame: 30 frames of a 50-particle run at 800x450 took about
+    6 s on 2 cores with llvmpipe (start 0.6 s, 0.15-0.25 s a frame, GIF 0.3 s). Needs Pillow.
+    """
+    _pillow("an animation")
+    recording = Path(recording)
+    info = read_recording_info(recording)
+    chosen = list(iterations) if iterations is not None else frame_iterations(info, frames)
+    if not chosen:
+        raise InputError("iterations: expected at least one iteration")
+    for iteration in chosen:
+        _check_iteration(info, iteration, recording)
+    with Viewer(recording, view, size, info=info, timeout=timeout) as viewer:
+        pngs = [viewer.shot(i) for i in chosen]
+    return make_gif(pngs, out, fps=fps)
+
+
+def make_gif(
+    frames: Sequence[str | Path | bytes], out: str | Path, *, fps: float = 10.0, hold_last: float = 1.5
+) -> Path:
+    """Assemble PNG frames (paths or bytes) into a looping GIF; the last frame is held ``hold_last`` s.
+
+    Every frame uses one palette, drawn from a sample of the frames: no colour flicker
+    between frames, and about four times faster than a palette per frame.
+    """
+    Image = _pillow("an animation")
+    if not frames:
+        raise InputError("make_gif: expected at least one frame")
+    if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not (fps > 0 and math.isfinite(fps)):
+        raise InputError(f"fps: expected a positive number, got {fps!r}")
+    images = [
+        Image.open(io.BytesIO(f) if isinstance(f, (bytes, bytearray)) else f).convert("RGB") for f in frames
+    ]
+    if len({image.size for image in images}) != 1:
+        raise InputError("make_gif: the frames differ in size")
+    width, height = images[0].size
+    sample = images[:: max(1, len(images) // 8)][:8] + [images[-1]]
+    sheet = Image.new("RGB", (width, height * len(sample)))
+    for i, image in enumerate(sample):
+        sheet.paste(image, (0, i * height))
+    palette = sheet.quantize(colors=255, method=Image.Quantize.MEDIANCUT)
+    indexed = [image.quantize(palette=palette, dither=Image.Dither.NONE) for image in images]
+    step = max(int(round(1000 / fps)), 20)
+    durations = [step] * len(indexed)
+    durations[-1] = max(step, int(hold_last * 1000))
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    indexed[0].save(out, format="GIF", save_all=True, append_images=indexed[1:], duration=durations, loop=0)
+    return out
