@@ -9,7 +9,7 @@ Example::
 """
 
 from ._version import __version__
-from .errors import InputError, NoPathError, PsovizError, RecordingError, ScenarioError
+from .errors import InputError, NoAdapterError, NoPathError, PsovizError, RecordingError, RenderError, ScenarioError
 from .planner import Observer, Result, RunInfo, plan
 from .pso import SwarmState
 from .reference import Optimum, grid_optimum, optimum_for, visibility_optimum
@@ -18,6 +18,7 @@ from .scenario import Obstacle, PSOSettings, Scenario, load_scenario, parse_scen
 __all__ = [
     "__version__",
     "InputError",
+    "NoAdapterError",
     "NoPathError",
     "Observer",
     "Obstacle",
@@ -25,6 +26,7 @@ __all__ = [
     "PSOSettings",
     "PsovizError",
     "RecordingError",
+    "RenderError",
     "Result",
     "RunInfo",
     "Scenario",

@@ -36,3 +36,13 @@ class NoPathError(PsovizError):
     """No collision-free path exists, or PSO found none."""
 
     exit_code = 3
+
+
+class RenderError(PsovizError, RuntimeError):
+    """The headless viewer cannot run or cannot take a picture."""
+
+    exit_code = 2
+
+
+class NoAdapterError(RenderError):
+    """No graphics adapter: the viewer cannot render on this machine at all."""

@@ -54,7 +54,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
-from .errors import InputError, PsovizError, RecordingError
+from .errors import InputError, NoAdapterError, RecordingError, RenderError
 from .record import schema
 
 __all__ = [
@@ -85,16 +85,6 @@ _chrome: tuple[int, int] | None = None
 
 # What the viewer prints when it cannot render (no Vulkan adapter; the GL fallback fails too).
 _NO_ADAPTER_SIGNS = ("failed to get render context", "no graphics adapter", "no suitable adapter")
-
-
-class RenderError(PsovizError, RuntimeError):
-    """The headless viewer cannot run or cannot take a picture."""
-
-    exit_code = 2
-
-
-class NoAdapterError(RenderError):
-    """No graphics adapter: the viewer cannot render on this machine at all."""
 
 
 # --- what a picture needs to know about a recording --------------------------------
