@@ -358,3 +358,20 @@ def view(recording: Path, web: bool, port: int) -> None:
         sys.exit(subprocess.call(command))
     except KeyboardInterrupt:
         sys.exit(EXIT_INTERRUPTED)
+
+
+@main.command()
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("docs/figures"),
+              show_default=True, help="Directory for the figures and their README.md.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="The runs' seed.")
+@click.option("--size", default="1200x800", show_default=True,
+              help="3D and convergence figure size, WIDTHxHEIGHT; the 2D map keeps the world's aspect within it.")
+@click.option("--no-gif", is_flag=True, help="Skip the animation of the swarm converging.")
+@click.option("--scenarios", "scenarios_dir", type=click.Path(exists=True, file_okay=False, path_type=Path),
+              help="Where the paper's scenario files are (default: the repository's scenarios/).")
+def gallery(out_dir: Path, seed: int, size: str, no_gif: bool, scenarios_dir: Path | None) -> None:
+    """Regenerate the figure gallery of the paper's four environments (2D, 3D, convergence, GIF)."""
+    from .gallery import build_gallery
+
+    build_gallery(out_dir, seed=seed, size=_size(size), scenarios_dir=scenarios_dir,
+                  animation=None if no_gif else "three_obstacles", log=click.echo)

@@ -263,7 +263,8 @@ def blueprint(view: str, info: RecordingInfo) -> Any:
         # Seen from "/", so that the y-up flip logged on the WORLD_2D root applies.
         part = rrb.Spatial2DView(
             origin="/",
-            contents=f"/{schema.WORLD_2D}/**",
+            # Like the paper's figures: the swarm's current paths, not its memory or velocities.
+            contents=[f"+ /{schema.WORLD_2D}/**", f"- /{schema.SWARM_PBEST}", f"- /{schema.SWARM_VELOCITIES}"],
             name=view_name(view),
             titlebar=False,
             visual_bounds=rrb.VisualBounds2D(
@@ -272,7 +273,6 @@ def blueprint(view: str, info: RecordingInfo) -> Any:
             overrides={
                 f"/{schema.SWARM_PATHS}": rr.LineStrips2D.from_fields(show_labels=False),
                 f"/{schema.SWARM_WAYPOINTS}": rr.Points2D.from_fields(show_labels=False),
-                f"/{schema.SWARM_VELOCITIES}": rr.Arrows2D.from_fields(show_labels=False),
             },
         )
     elif view == "3d":
