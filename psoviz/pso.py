@@ -8,6 +8,14 @@ Equations are numbered as in the paper (Atiku et al., WCE 2018):
   best moves to ``gbest + omega v + rho (1 - 2 r)``, and ``rho`` doubles after
   ``s_c`` consecutive successes and halves after ``f_c`` consecutive failures.
 
+For the first ``merge_fraction`` of the iterations the swarm is split into
+``subswarms`` islands (``SwarmState.subswarm``): the social term of (3) pulls
+each particle to its own island's best, so islands settle in different ways
+around the obstacles. Then they merge into the paper's single gbest swarm
+(event ``"merge: ..."``); with ``merge_share`` the particles of the other
+islands adopt the global best as their personal best, so the whole swarm
+refines the winning path. The global best is always the best of all particles.
+
 Usage::
 
     state = initialize(settings, cost, bounds, rng)
@@ -56,6 +64,7 @@ class SwarmState:
     failures: int  # consecutive iterations in which it did not
     stall: int  # iterations since the global best last improved by more than epsilon
     events: tuple[str, ...] = ()  # what happened in this iteration, in words
+    subswarm: np.ndarray | None = None  # (n,) the island of each particle, all 0 once merged
 
     @property
     def particles(self) -> int:
@@ -75,32 +84,73 @@ class SwarmState:
 
     @cached_property
     def metrics(self) -> dict[str, float]:
-        """Convergence diagnostics of this iteration, computed once however many sinks ask."""
-        flat = self.positions.reshape(self.particles, -1)
-        centroid = flat.mean(axis=0)
-        speeds = np.linalg.norm(self.velocities, axis=-1)  # (n, K) per-waypoint speed
+        """Convergence diagnostics of this iteration, computed once however many sinks ask.
+
+        Written with bare ufunc reductions: the same operations, in the same order, as
+        ``mean``, ``np.linalg.norm(axis=...)`` and ``np.median`` (so the same bits), at a
+        fraction of their call overhead; every recorder pays this once per iteration.
+        """
+        n = self.particles
+        add, sqrt = np.add.reduce, np.sqrt
+        flat = self.positions.reshape(n, -1)
+        deviation = flat - add(flat, axis=0) / n  # from the centroid, in the 2K-dim search space
+        squares = self.velocities * self.velocities
+        # (n, K) per-waypoint speed; a sum of two is a + b whichever way it is reduced
+        speeds = sqrt(squares[..., 0] + squares[..., 1])
+        costs = self.costs
+        terms = self.terms
+        feasible = np.count_nonzero((terms.collision == 0) & (terms.bounds == 0))
         return {
             "gbest_cost": self.gbest_cost,
             "gbest_length": self.gbest_length,
-            "mean_cost": float(self.costs.mean()),
-            "median_cost": float(np.median(self.costs)),
+            "mean_cost": float(add(costs) / n),
+            "median_cost": _median(costs),
             # Mean distance to the swarm's centroid in the 2K-dimensional search space.
-            "diversity": float(np.linalg.norm(flat - centroid, axis=1).mean()),
-            "mean_speed": float(speeds.mean()),
-            "feasible_fraction": float(self.terms.collision_free.mean()),
+            "diversity": float(add(sqrt(add(deviation * deviation, axis=1))) / n),
+            "mean_speed": float(add(speeds, axis=None) / speeds.size),
+            "feasible_fraction": float(feasible / n),
             "rho": float(self.rho),
             "inertia": float(self.inertia),
+            "subswarms": float(self.subswarm.max() + 1),
         }
 
 
+def _median(values: np.ndarray) -> float:
+    """``float(np.median(values))`` of a 1-D float array, bit for bit, without its overhead."""
+    size = values.size
+    if size == 0:
+        return float("nan")
+    half = size // 2
+    kth = (half - 1, half, size - 1) if size % 2 == 0 else (half, size - 1)
+    part = np.partition(values, kth)  # the last is the maximum: NaN if there is one
+    if part[-1] != part[-1]:
+        return float("nan")
+    return float(part[half]) if size % 2 else float((part[half - 1] + part[half]) / 2)
+
+
 def _make_state(**kwargs) -> SwarmState:
-    for key in ("positions", "velocities", "costs", "pbest_positions", "pbest_costs", "pbest_lengths"):
+    if kwargs.get("subswarm") is None:
+        kwargs["subswarm"] = np.zeros(len(kwargs["positions"]), dtype=int)
+    for key in ("positions", "velocities", "costs", "pbest_positions", "pbest_costs", "pbest_lengths", "subswarm"):
         kwargs[key] = _frozen(kwargs[key])
     return SwarmState(**kwargs)
 
 
 def _extent(bounds: np.ndarray) -> np.ndarray:
     return bounds[2:] - bounds[:2]
+
+
+def _subswarms(settings: PSOSettings) -> int:
+    """How many sub-swarms the run starts with (one when there is no island phase)."""
+    if settings.merge_iteration <= 0:
+        return 1
+    return max(1, min(settings.subswarms, settings.particles))
+
+
+def _leaders(subswarm: np.ndarray, pbest_costs: np.ndarray, count: int) -> np.ndarray:
+    """Index of the best personal best of each sub-swarm: ``(count,)``."""
+    costs = np.where(subswarm[None, :] == np.arange(count)[:, None], pbest_costs[None, :], np.inf)
+    return np.argmin(costs, axis=1)
 
 
 def _random_paths(settings: PSOSettings, start: np.ndarray, goal: np.ndarray, bounds: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -153,6 +203,7 @@ def initialize(
         gbest_index=gbest,
         inertia=settings.inertia(0), rho=settings.rho * float(_extent(bounds).max()),
         successes=0, failures=0, stall=0, events=(f"initial gbest: particle {gbest}, cost {costs[gbest]:.6g}",),
+        subswarm=np.arange(settings.particles) % _subswarms(settings),
     )
 
 
@@ -168,12 +219,17 @@ def step(
     x, v = state.positions, state.velocities
     tau = state.gbest_index
     gbest = state.pbest_positions[tau]
+    subswarm = state.subswarm
+    count = int(subswarm.max()) + 1
+    # Each particle follows the best of its own sub-swarm; with one sub-swarm that is gbest (2).
+    leaders = _leaders(subswarm, state.pbest_costs, count) if count > 1 else np.array([tau])
+    social = state.pbest_positions[leaders][subswarm]
     r1 = rng.random(x.shape)
     r2 = rng.random(x.shape)
     velocities = (
         omega * v
         + settings.c1 * r1 * (state.pbest_positions - x)
-        + settings.c2 * r2 * (gbest - x)
+        + settings.c2 * r2 * (social - x)
     )  # (3)
     if settings.gcpso:
         r3 = rng.random(x.shape[1:])
@@ -193,6 +249,8 @@ def step(
     pbest_costs = np.where(improved, costs, state.pbest_costs)
     pbest_lengths = np.where(improved, terms.length, state.pbest_lengths)
     new_tau = int(np.argmin(pbest_costs))  # (2)
+    if pbest_costs[tau] <= pbest_costs[new_tau]:
+        new_tau = tau  # a tie (e.g. pbests shared at the merge) keeps the current leader
     old_best, new_best = state.gbest_cost, float(pbest_costs[new_tau])
 
     events: list[str] = []
@@ -215,6 +273,18 @@ def step(
             rho *= 0.5
             events.append(f"perturbation failed {failures} times: rho halved to {rho:.3g}")
     stall = 0 if old_best - new_best > settings.epsilon else state.stall + 1
+    if count > 1 and state.iteration + 1 >= settings.merge_iteration:
+        bests = ", ".join(f"{pbest_costs[i]:.6g}" for i in _leaders(subswarm, pbest_costs, count))
+        events.append(f"merge: {count} sub-swarms join one gbest swarm (their bests {bests})")
+        if settings.merge_share:
+            # The other sub-swarms take the global best as their personal best: pbest costs only fall.
+            losers = subswarm != subswarm[new_tau]
+            pbest_positions = np.where(losers[:, None, None], pbest_positions[new_tau], pbest_positions)
+            pbest_costs = np.where(losers, pbest_costs[new_tau], pbest_costs)
+            pbest_lengths = np.where(losers, pbest_lengths[new_tau], pbest_lengths)
+            events.append(f"merge: {int(losers.sum())} particles take the global best as their personal best")
+        subswarm = np.zeros_like(subswarm)
+        stall = 0
     if stall == settings.patience:
         events.append(f"stagnation: no improvement above {settings.epsilon:g} for {stall} iterations")
     return _make_state(
@@ -222,7 +292,7 @@ def step(
         terms=terms, pbest_positions=pbest_positions, pbest_costs=pbest_costs,
         pbest_lengths=pbest_lengths, gbest_index=new_tau,
         inertia=omega, rho=rho, successes=successes, failures=failures, stall=stall,
-        events=tuple(events),
+        events=tuple(events), subswarm=subswarm,
     )
 
 
@@ -230,6 +300,6 @@ def stop_reason(state: SwarmState, settings: PSOSettings) -> str | None:
     """Why the run should stop after this state, or None to go on."""
     if state.iteration >= settings.iterations:
         return "iteration limit"
-    if state.stall >= settings.patience:
+    if state.stall >= settings.patience and not state.subswarm.any():
         return "converged"
     return None

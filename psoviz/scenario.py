@@ -65,6 +65,13 @@ class PSOSettings:
     patience: int = 100  # iterations without improvement > epsilon before stopping
     penalty: float = 100.0  # cost per unit of path length in collision or out of bounds
     infeasible_offset: float = 1000.0  # added once to any path that collides
+    # Sub-swarms (islands): particle i belongs to sub-swarm i mod S and its social term in eq. (3)
+    # pulls it to the best of its own sub-swarm, so S homotopy classes compete instead of the
+    # first feasible one taking the whole swarm. Eq. (2)'s gbest stays the best of all particles,
+    # and eq. (5) perturbs it. After merge_fraction of the iterations, one gbest swarm (the paper's).
+    subswarms: int = 20  # S (at most one per particle), 1 = the paper's single gbest swarm throughout
+    merge_fraction: float = 0.4  # fraction of the iteration limit run as sub-swarms
+    merge_share: bool = True  # at the merge, particles outside gbest's sub-swarm take gbest as pbest
     mode: str = "continuous"  # "continuous" waypoints or paper's "cells"
     init: str = "random"  # "random" (no planner) or "expert" (seeded by the exact optimum)
     seed: int = 0
@@ -75,6 +82,11 @@ class PSOSettings:
             return self.inertia_start
         fraction = min(iteration / (self.iterations - 1), 1.0)
         return self.inertia_start + (self.inertia_end - self.inertia_start) * fraction
+
+    @property
+    def merge_iteration(self) -> int:
+        """The iteration at which the sub-swarms become one gbest swarm."""
+        return int(round(self.merge_fraction * self.iterations))
 
 
 @dataclass(frozen=True)
@@ -186,6 +198,12 @@ def _count(f: _Fields, where: str, value: Any, minimum: int = 1) -> int:
     return int(value)
 
 
+def _fraction(f: _Fields, where: str, value: Any) -> float:
+    if not _is_number(value) or not 0 <= value <= 1:
+        f.fail(where, "expected a number between 0 and 1", value)
+    return float(value)
+
+
 def _pair(f: _Fields, where: str, value: Any, positive: bool = False) -> tuple[float, float]:
     what = "two positive numbers" if positive else "two numbers [x, y]"
     if not isinstance(value, (list, tuple)) or len(value) != 2 or not all(map(_is_number, value)):
@@ -258,7 +276,8 @@ def _pso(f: _Fields, where: str, value: Any) -> dict[str, Any]:
     keys = (
         "particles", "iterations", "waypoints", "inertia", "c1", "c2", "gcpso", "rho",
         "success_threshold", "failure_threshold", "velocity_clamp", "epsilon", "patience",
-        "penalty", "infeasible_offset", "mode", "init", "seed",
+        "penalty", "infeasible_offset", "subswarms", "merge_fraction",
+        "merge_share", "mode", "init", "seed",
     )
     sub = _Fields(f.source, where, value, keys)
     number = lambda s, w, v: _number(s, w, v, minimum=0)  # noqa: E731
@@ -278,6 +297,9 @@ def _pso(f: _Fields, where: str, value: Any) -> dict[str, Any]:
         "patience": sub.get("patience", _count, defaults.patience),
         "penalty": sub.get("penalty", positive, defaults.penalty),
         "infeasible_offset": sub.get("infeasible_offset", number, defaults.infeasible_offset),
+        "subswarms": sub.get("subswarms", _count, defaults.subswarms),
+        "merge_fraction": sub.get("merge_fraction", _fraction, defaults.merge_fraction),
+        "merge_share": sub.get("merge_share", _bool, defaults.merge_share),
         "mode": sub.get("mode", _choice(MODES), defaults.mode),
         "init": sub.get("init", _choice(INITIALIZATIONS), defaults.init),
         "seed": sub.get("seed", lambda s, w, v: _count(s, w, v, minimum=0), defaults.seed),

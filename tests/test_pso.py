@@ -150,3 +150,28 @@ def test_the_default_initialization_uses_no_planner():
     scenario = load_scenario(SCENARIOS / "big_grid.yaml").with_pso(particles=20, iterations=1)
     _, states = run_states(scenario)
     assert states[0].gbest_length > 1.01 * plan(scenario).optimal_length
+
+
+def test_sub_swarms_follow_their_own_best_then_merge_into_one_gbest_swarm():
+    scenario = load_scenario(SCENARIOS / "two_obstacles.yaml").with_pso(
+        particles=12, iterations=20, subswarms=4, merge_fraction=0.5
+    )
+    _, states = run_states(scenario)
+    assert states[0].subswarm.tolist() == [0, 1, 2, 3] * 3
+    merged = [s.iteration for s in states if any(e.startswith("merge:") for e in s.events)]
+    assert merged == [10]
+    assert all(s.subswarm.any() for s in states[:10]) and not any(s.subswarm.any() for s in states[10:])
+    assert states[10].metrics["subswarms"] == 1 and states[0].metrics["subswarms"] == 4
+
+
+def test_one_sub_swarm_is_the_papers_single_gbest_swarm():
+    scenario = load_scenario(SCENARIOS / "two_obstacles.yaml").with_pso(particles=12, iterations=20, subswarms=1)
+    _, states = run_states(scenario)
+    assert not any(s.subswarm.any() for s in states)
+    assert not any(e.startswith("merge:") for s in states for e in s.events)
+
+
+def test_more_sub_swarms_than_particles_means_one_particle_each():
+    scenario = load_scenario(SCENARIOS / "one_obstacle.yaml").with_pso(particles=5, iterations=4, subswarms=20)
+    _, states = run_states(scenario)
+    assert states[0].subswarm.tolist() == [0, 1, 2, 3, 4]

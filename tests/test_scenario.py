@@ -81,6 +81,7 @@ BAD_INPUTS = [
     (("pso.gcpso", "yes"), "pso.gcpso: expected true or false, got 'yes'"),
     (("pso.mode", "grid"), "pso.mode: expected one of continuous, cells, got 'grid'"),
     (("pso.c1", -1), "pso.c1: expected a number >= 0, got -1"),
+    (("pso.merge_fraction", 1.5), "pso.merge_fraction: expected a number between 0 and 1, got 1.5"),
     (("pso.inertia", {"start": 0.9}), "pso.inertia.end: missing required key"),
     (("robot.clearance", -0.1), "robot.clearance: expected a number >= 0, got -0.1"),
     (("start", [0.5]), "start: expected two numbers [x, y], got [0.5]"),
