@@ -225,6 +225,7 @@ def plot_gaps(rows: Sequence[dict[str, Any]], path: Path) -> None:
         axes.fill_between(sizes, q1, q3, color=line.get_color(), alpha=0.2)
     axes.set_xscale("log")
     axes.set_yscale("symlog", linthresh=0.01)
+    axes.set_ylim(bottom=0)  # a gap is never negative; symlog would leave room below zero
     axes.set_xlabel("particles")
     axes.set_ylabel("gap to the exact optimum (%)")
     axes.set_title("Median gap over seeds (band: interquartile range)")
