@@ -74,7 +74,9 @@ class Result:
     def gap_percent(self) -> float:
         if not self.optimum.reachable or not self.collision_free:
             return float("nan")
-        return (self.path_length / self.optimum.length - 1.0) * 100.0
+        gap = (self.path_length / self.optimum.length - 1.0) * 100.0
+        # Equal lengths summed in another order can differ in the last bits; that is no gap.
+        return 0.0 if -1e-9 < gap < 0.0 else gap
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data for JSON (NaN and inf become None)."""
