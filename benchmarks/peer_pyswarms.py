@@ -8,6 +8,10 @@ penalties) over K = 8 waypoints with 100 particles. pyswarms runs 200
 iterations with w = 0.729, c1 = c2 = 1.49445 (its usual constriction setting),
 psoviz its shipped defaults (at most 300 iterations). Reported: iterations per
 second of each, their ratio, and the median gap to the exact optimum.
+
+Both spend most of an iteration in that shared path cost, so a second table
+times the optimizers' own work per iteration: the same loop on a trivial cost
+(the sphere function), 100 and 1,000 particles.
 """
 
 from __future__ import annotations
@@ -20,7 +24,8 @@ from pathlib import Path
 import numpy as np
 
 import psoviz
-from psoviz.cost import PathCost
+from psoviz import pso
+from psoviz.cost import CostTerms, PathCost
 from psoviz.geometry import CONTACT_TOLERANCE, path_collision_length, polyline_length
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -50,6 +55,42 @@ def pyswarms_run(scenario: psoviz.Scenario, seed: int, iterations: int = 200) ->
     return seconds, float(polyline_length(path)), inside <= CONTACT_TOLERANCE and outside <= CONTACT_TOLERANCE
 
 
+class _Sphere:
+    """A cost that costs nothing: what is left is the optimizer's own work."""
+
+    def paths(self, positions: np.ndarray) -> np.ndarray:
+        return positions
+
+    def __call__(self, positions: np.ndarray) -> CostTerms:
+        zero = np.zeros(len(positions))
+        return CostTerms(length=(positions * positions).sum(axis=(1, 2)), collision=zero, bounds=zero)
+
+
+def core_only(particles: int, iterations: int = 200) -> tuple[float, float]:
+    """Seconds per iteration of psoviz's step and of pyswarms' loop on the trivial cost."""
+    import pyswarms
+
+    scenario = psoviz.load_scenario(ROOT / "scenarios" / "three_obstacles.yaml").with_pso(
+        particles=particles, patience=10**6
+    )
+    settings, box, cost = scenario.pso, scenario.free_box(), _Sphere()
+    rng = np.random.default_rng(0)
+    state = pso.initialize(settings, cost, box, scenario.start, scenario.goal, rng)
+    began = time.perf_counter()
+    for _ in range(iterations):
+        state = pso.step(state, settings, cost, box, rng)
+    ours = (time.perf_counter() - began) / iterations
+    k = settings.waypoints
+    np.random.seed(0)
+    optimizer = pyswarms.single.GlobalBestPSO(
+        n_particles=particles, dimensions=2 * k, options={"c1": 1.49445, "c2": 1.49445, "w": 0.729},
+        bounds=(np.tile(box[:2], k), np.tile(box[2:], k)),
+    )
+    began = time.perf_counter()
+    optimizer.optimize(lambda x: cost(x.reshape(len(x), k, 2)).total, iters=iterations, verbose=False)
+    return ours, (time.perf_counter() - began) / iterations
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seeds", type=int, default=20)
@@ -75,6 +116,12 @@ def main() -> None:
         print(f"{name:16} {our_speed:>11.0f} {their_speed:>13.0f} {our_speed / their_speed:>10.2f}x "
               f"{gap(ours):>9.2f}% {gap(theirs):>11.2f}% {sum(f for *_, f in ours):>8}/{args.seeds} "
               f"{sum(f for *_, f in theirs):>10}/{args.seeds}")
+
+    print("\nThe optimizers' own work per iteration (trivial cost, best of 3):")
+    print(f"{'particles':>10} {'psoviz ms':>10} {'pyswarms ms':>12} {'speed ratio':>12}")
+    for particles in (100, 1000):
+        ours, theirs = (min(t) for t in zip(*(core_only(particles) for _ in range(3))))
+        print(f"{particles:>10} {ours * 1e3:>10.3f} {theirs * 1e3:>12.3f} {theirs / ours:>11.2f}x")
 
 
 if __name__ == "__main__":

@@ -120,6 +120,11 @@ def escape_depth(a: np.ndarray, b: np.ndarray, rects: np.ndarray, crossing: np.n
 
 def outside_length(a: np.ndarray, b: np.ndarray, box: np.ndarray) -> np.ndarray:
     """Length of each segment outside the closed box ``(4,)``: ``(...)``."""
+    lo, hi = box[:2], box[2:]
+    if np.all((a >= lo) & (a <= hi)) and np.all((b >= lo) & (b <= hi)):
+        # The box is convex: segments between points inside it stay inside (the usual case,
+        # since the PSO keeps waypoints in the world).
+        return np.zeros(a.shape[:-1])
     length = np.linalg.norm(b - a, axis=-1)
     inside = clipped_fraction(a, b, box[None, :], open_interior=False)[..., 0]
     return np.maximum(length * (1.0 - inside), 0.0)
