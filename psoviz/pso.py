@@ -86,9 +86,10 @@ class SwarmState:
     def metrics(self) -> dict[str, float]:
         """Convergence diagnostics of this iteration, computed once however many sinks ask.
 
-        Written with bare ufunc reductions: the same operations, in the same order, as
-        ``mean``, ``np.linalg.norm(axis=...)`` and ``np.median`` (so the same bits), at a
-        fraction of their call overhead; every recorder pays this once per iteration.
+        Written with bare ufunc reductions: the same arithmetic, summed in the same order, as
+        ``mean``, ``np.linalg.norm(axis=...)`` and ``np.median``, so the same bits (a recorder
+        test compares them), at well under half their call overhead; every recorder pays this
+        once per iteration.
         """
         n = self.particles
         add, sqrt = np.add.reduce, np.sqrt

@@ -198,6 +198,65 @@ def test_a_cells_mode_run_records_its_cell_route_as_the_gbest_path(tmp_path):
     assert mcap_info(path)["mode"] == "cells"
 
 
+# --- the fast paths write what the slow ones would ----------------------------------------
+
+
+def test_the_hand_encoded_gbest_scene_update_is_what_protobuf_itself_writes():
+    encoders = mcap_sink._Encoders.load()
+    rng = np.random.default_rng(3)
+    awkward = np.array([[0.0, -0.0], [1e-300, 5.0], [-3.0, 0.0]])  # zeros are left out, -0.0 is not
+    paths = [rng.random((10, 2)) * 10, np.zeros((2, 2)), awkward, rng.random((300, 2))]
+    for iteration in (0, 1, 299, 10**6):
+        for path in paths:
+            for thickness in (0.06, 0.0):
+                update = encoders.fg["SceneUpdate"]()
+                entity = encoders._entity("gbest/path", iteration)
+                entity.lines.append(encoders._line(path, mcap_sink._GBEST_LINE_RGBA, thickness))
+                update.entities.append(entity)
+                assert encoders.gbest_scene(iteration, path, thickness) == update.SerializeToString()
+
+
+def test_the_gbest_dots_are_the_generic_dotted_cloud_of_the_gbest_path():
+    encoders = mcap_sink._Encoders.load()
+    rng = np.random.default_rng(4)
+    for path in (rng.random((10, 2)) * 10, np.array([[0.5, 0.5], [0.5, 0.5]]), rng.random((50, 2)) * 100):
+        for extent in (1.0, 10.0, 100.0):
+            generic = encoders._dots_message(7, [(path, mcap_sink._GBEST_RGBA)], extent / 120)
+            assert encoders.gbest_points(7, path, extent) == generic
+
+
+def test_recorded_metrics_are_numpys_mean_median_and_norm_bit_for_bit(recorded):
+    path, states, _ = recorded
+    for (_, m), state in zip(plain_messages(path, S.TOPIC_METRICS), states):
+        flat = state.positions.reshape(state.particles, -1)
+        assert m.mean_cost == float(state.costs.mean())
+        assert m.median_cost == float(np.median(state.costs))
+        assert m.diversity == float(np.linalg.norm(flat - flat.mean(axis=0), axis=1).mean())
+        assert m.mean_speed == float(np.linalg.norm(state.velocities, axis=-1).mean())
+        assert m.feasible_fraction == float(state.terms.collision_free.mean())
+
+
+def test_ctrl_c_between_iterations_is_raised_at_once_and_the_handler_is_put_back():
+    import os
+    import signal
+
+    before = signal.getsignal(signal.SIGINT)
+    held = mcap_sink._HeldInterrupts()
+    held.install()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGINT)  # not holding: the usual KeyboardInterrupt
+            signal.pthread_sigmask(signal.SIG_SETMASK, [])  # a no-op giving Python a chance to run the handler
+        held.holding = True
+        os.kill(os.getpid(), signal.SIGINT)
+        signal.pthread_sigmask(signal.SIG_SETMASK, [])
+        with pytest.raises(KeyboardInterrupt):
+            held.release()  # held until here
+    finally:
+        held.uninstall()
+    assert signal.getsignal(signal.SIGINT) is before
+
+
 # --- reproducibility and thinning -------------------------------------------------------
 
 

@@ -127,6 +127,18 @@ def test_record_every_keeps_the_first_and_the_last_iteration(tmp_path):
     assert gbest_cost_series(path) == {s.iteration: s.gbest_cost for s in states}
 
 
+def test_a_swarm_too_big_for_a_block_is_sent_one_iteration_at_a_time(tmp_path, monkeypatch):
+    from psoviz.record import rerun_sink
+
+    monkeypatch.setattr(rerun_sink, "SWARM_BLOCK_BYTES", 1)  # every snapshot is over budget
+    path = tmp_path / "huge.rrd"
+    result, states = record(path, small_scenario(iterations=6))
+    assert recorded_iterations(path) == list(range(7))
+    cost = make_cost(result.scenario)
+    np.testing.assert_allclose(swarm_paths(path, 4), cost.paths(states[4].positions), rtol=1e-6, atol=1e-6)
+    assert gbest_cost_series(path) == {s.iteration: s.gbest_cost for s in states}
+
+
 def test_a_failed_run_leaves_no_file(tmp_path):
     path = tmp_path / "failed.rrd"
 

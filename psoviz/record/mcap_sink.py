@@ -29,10 +29,12 @@ and documented in docs/recording-format.md. In short:
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import math
 import os
 import signal
+import struct
 import threading
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, BinaryIO, Iterator
@@ -49,7 +51,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["McapRecorder", "COMPRESSIONS", "DEFAULT_COMPRESSION", "CHUNK_SIZE"]
 
 COMPRESSIONS = ("lz4", "zstd")
-DEFAULT_COMPRESSION = "lz4"  # measured against zstd: benchmarks/bench_mcap_recording.py, docs/recording-format.md
+DEFAULT_COMPRESSION = "lz4"  # measured against zstd: benchmarks/bench_recording.py, docs/recording-format.md
 CHUNK_SIZE = 1 << 20  # bytes of uncompressed messages per chunk: what the writer holds in memory
 
 _PROTO_TYPES = {"double": 1, "uint64": 4, "int32": 5, "bool": 8, "string": 9, "uint32": 13}
@@ -64,6 +66,7 @@ _OBSTACLE_RGBA = np.frombuffer(bytes([190, 80, 60, 255]), "<u4")[0]
 _OPTIMUM_RGBA = np.frombuffer(bytes([60, 200, 90, 255]), "<u4")[0]
 _START_RGBA = np.frombuffer(bytes([255, 255, 255, 255]), "<u4")[0]
 _GOAL_RGBA = np.frombuffer(bytes([255, 255, 255, 255]), "<u4")[0]
+_GBEST_LINE_RGBA = (1.0, 0.85, 0.1, 1.0)  # the global best's LINE_STRIP in the SceneUpdate
 _EVENT_LEVELS = {"stagnation": "WARNING", "interrupted": "WARNING"}  # event prefix -> Log level
 
 
@@ -102,6 +105,7 @@ class McapRecorder:
         self._swarm_messages = 0
         self._last_leader: tuple[int, float] | None = None  # (gbest index, gbest cost) last drawn
         self._route: Any = None
+        self._interrupts = _HeldInterrupts()
 
     # --- the observer protocol ---------------------------------------------------
 
@@ -143,6 +147,7 @@ class McapRecorder:
                 self._add(S.TOPIC_RUN, 0, enc.run(run, self.record_every))
                 self._add(S.TOPIC_SCENE_WORLD, 0, enc.world(run))
                 self._add(S.TOPIC_SCENE_WORLD_POINTS, 0, enc.world_points(run))
+            self._interrupts.install()  # after the block above has put the previous handlers back
         except OSError as exc:
             self._abort()
             raise RecordingError(f"cannot write recording {self.path}: {_reason(exc)}") from None
@@ -166,8 +171,8 @@ class McapRecorder:
         i = state.iteration
         messages = []
         if whole:
-            messages.append((S.TOPIC_SWARM, enc.swarm(state)))
-            messages.append((S.TOPIC_POINTS, enc.points(state)))
+            messages.append((S.TOPIC_SWARM, enc.swarm_parts(state)))
+            messages.append((S.TOPIC_POINTS, enc.points_parts(state)))
         path = self._route(state.gbest_position)
         messages.append((S.TOPIC_GBEST, enc.gbest(state, path)))
         messages.append((S.TOPIC_METRICS, enc.metrics(state)))
@@ -189,6 +194,7 @@ class McapRecorder:
         if self._closed:
             return
         self._closed = True
+        self._interrupts.uninstall()
         if self._writer is None:
             self._abort()
             return
@@ -212,8 +218,8 @@ class McapRecorder:
 
     def _finish(self, result: Result) -> None:
         """The last state (if not written yet), the summary, the metadata; then rename."""
-        enc = self._enc
-        if enc is None:
+        enc, writer = self._enc, self._writer
+        if enc is None or writer is None:
             raise RecordingError(f"recording {self.path} is not open")
         final = result.final_state
         i = final.iteration
@@ -222,7 +228,7 @@ class McapRecorder:
         elif i != self._last_swarm:
             self._last_swarm = i
             self._swarm_messages += 1
-            self._commit(i, [(S.TOPIC_SWARM, enc.swarm(final)), (S.TOPIC_POINTS, enc.points(final))])
+            self._commit(i, [(S.TOPIC_SWARM, enc.swarm_parts(final)), (S.TOPIC_POINTS, enc.points_parts(final))])
         closing = (
             f"run interrupted at iteration {result.iterations}: the recording is incomplete"
             if result.interrupted
@@ -231,8 +237,8 @@ class McapRecorder:
         )
         self._add(S.TOPIC_SUMMARY, i, enc.summary(result, self._swarm_messages))
         self._add(S.TOPIC_EVENTS, i, enc.log(i, closing))
-        self._writer.add_metadata(S.MCAP_RUN_METADATA, _run_metadata(result, self._swarm_messages))
-        self._writer.finish()
+        writer.add_metadata(S.MCAP_RUN_METADATA, _run_metadata(result, self._swarm_messages))
+        writer.finish()
         self._file.flush()
         self._file.close()
         self._file = None
@@ -247,23 +253,27 @@ class McapRecorder:
 
     # --- internals ----------------------------------------------------------------
 
-    def _add(self, topic: str, iteration: int, data: bytes) -> None:
+    def _add(self, topic: str, iteration: int, data: Any) -> None:
+        """Append one message: bytes, or a list of buffers that make it up, in order."""
         t = iteration * S.MCAP_NS_PER_ITERATION
-        self._writer.add_message(
-            channel_id=self._channels[topic], log_time=t, publish_time=t, data=data, sequence=iteration
-        )
+        payload = data if isinstance(data, bytes) else b"".join(data)
+        self._writer.add_message(self._channels[topic], t, payload, t, iteration)
 
-    def _commit(self, iteration: int, messages: list[tuple[str, bytes]]) -> None:
+    def _commit(self, iteration: int, messages: list[tuple[str, Any]]) -> None:
         """Add one iteration's messages, with Ctrl-C held off so no record is left half-written."""
+        interrupts = self._interrupts
+        interrupts.holding = True
         try:
-            with _signals_deferred():
-                for topic, data in messages:
-                    self._add(topic, iteration, data)
+            for topic, data in messages:
+                self._add(topic, iteration, data)
         except OSError as exc:
             raise RecordingError(f"cannot write recording {self.path}: {_reason(exc)}") from None
+        finally:
+            interrupts.release()
 
     def _abort(self) -> None:
         """Drop the partial file; leave nothing under either name."""
+        self._interrupts.uninstall()
         self._writer = None
         if self._file is not None:
             with contextlib.suppress(OSError):
@@ -275,6 +285,9 @@ class McapRecorder:
 
 def _reason(exc: OSError) -> str:
     return exc.strerror or str(exc)
+
+
+_HELD_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 @contextlib.contextmanager
@@ -291,7 +304,7 @@ def _signals_deferred() -> Iterator[None]:
         return
     pending: list[int] = []
     previous: dict[int, Any] = {}
-    for signum in (signal.SIGINT, signal.SIGTERM):
+    for signum in _HELD_SIGNALS:
         handler = signal.getsignal(signum)
         if handler is not None:  # None: installed outside Python, leave it alone
             previous[signum] = signal.signal(signum, lambda number, frame: pending.append(number))
@@ -301,6 +314,59 @@ def _signals_deferred() -> Iterator[None]:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
         for signum in pending:
+            signal.raise_signal(signum)
+
+
+class _HeldInterrupts:
+    """:func:`_signals_deferred` for every iteration of a run, at the cost of setting a flag.
+
+    Swapping handlers costs ~15 us (each ``signal.signal`` is a system call), a few percent
+    of a small run when paid per iteration. So the handler is installed once, while the
+    recording is open: when ``holding``, a SIGINT or SIGTERM waits for :meth:`release`;
+    otherwise it goes at once to the handler that was there before (Ctrl-C raises
+    KeyboardInterrupt as usual; a default SIGTERM still ends the process).
+    """
+
+    def __init__(self) -> None:
+        self.holding = False
+        self._pending: list[int] = []
+        self._previous: dict[int, Any] = {}
+
+    def install(self) -> None:
+        if self._previous or threading.current_thread() is not threading.main_thread():
+            return
+        for signum in _HELD_SIGNALS:
+            handler = signal.getsignal(signum)
+            if handler is not None:  # None: installed outside Python, leave it alone
+                self._previous[signum] = signal.signal(signum, self._handle)
+
+    def uninstall(self) -> None:
+        """Put the previous handlers back (unless someone replaced ours meanwhile: then ours
+        stays in their chain and keeps passing signals on)."""
+        for signum, previous in self._previous.items():
+            if signal.getsignal(signum) == self._handle:
+                signal.signal(signum, previous)
+        self.release()
+
+    def release(self) -> None:
+        self.holding = False
+        if self._pending:
+            pending, self._pending = self._pending, []
+            for signum in pending:
+                self._deliver(signum, None)
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if self.holding:
+            self._pending.append(signum)
+        else:
+            self._deliver(signum, frame)
+
+    def _deliver(self, signum: int, frame: Any) -> None:
+        previous = self._previous.get(signum, signal.SIG_DFL)
+        if callable(previous):
+            previous(signum, frame)
+        elif previous == signal.SIG_DFL:  # what the signal would have done without us
+            signal.signal(signum, signal.SIG_DFL)
             signal.raise_signal(signum)
 
 
@@ -334,6 +400,7 @@ def _run_metadata(result: Result, swarm_messages: int) -> dict[str, str]:
 # --- encoders --------------------------------------------------------------------
 
 
+@functools.lru_cache(maxsize=4096)  # keys, lengths and iteration numbers repeat
 def _varint(value: int) -> bytes:
     out = bytearray()
     while True:
@@ -348,6 +415,15 @@ def _varint(value: int) -> bytes:
 
 def _key(field: int, wire_type: int) -> bytes:
     return _varint(field << 3 | wire_type)
+
+
+_ZERO_DOUBLE = bytes(8)
+
+
+def _double(field: int, value: float) -> bytes:
+    """A proto3 ``double``: absent when its bits are all zero (0.0; -0.0 is written), as Protobuf does."""
+    data = struct.pack("<d", value)
+    return b"" if data == _ZERO_DOUBLE else _key(field, 1) + data
 
 
 def _packed_doubles(field: int, array: np.ndarray) -> tuple[bytes, memoryview]:
@@ -425,6 +501,11 @@ class _Encoders:
         constant.pose.orientation.w = 1.0
         constant.fields.extend(self.fg["PackedElementField"](name=n, offset=o, type=t) for n, o, t in fields)
         self._cloud_constant = constant.SerializeToString()
+        # The parts of the gbest SceneUpdate that never change (see gbest_scene).
+        self._gbest_line_pose = _length_delimited(2, _length_delimited(2, _double(4, 1.0)))  # orientation w = 1
+        rgba = b"".join(_double(field, c) for field, c in enumerate(_GBEST_LINE_RGBA, 1))  # Color r, g, b, a
+        self._gbest_line_color = _length_delimited(6, rgba)
+        self._gbest_entity_ids = _length_delimited(2, S.SCENE_FRAME.encode()) + _length_delimited(3, b"gbest/path")
 
     def schema_data(self, type_name: str) -> bytes:
         return self._schemas[type_name]
@@ -463,8 +544,12 @@ class _Encoders:
 
     def swarm(self, state: SwarmState) -> bytes:
         """psoviz.Swarm, encoded by hand: the same bytes Protobuf writes, without copying into objects."""
+        return b"".join(self.swarm_parts(state))
+
+    def swarm_parts(self, state: SwarmState) -> list[Any]:
+        """:meth:`swarm` as the buffers to write one after the other (the arrays are not copied)."""
         n, k = state.positions.shape[:2]
-        parts: list[Any] = [_uint(1, state.iteration), _uint(2, n), _uint(3, k)]
+        parts: list[Any] = [_uint(1, state.iteration) + _uint(2, n) + _uint(3, k)]
         for field, array in ((4, state.positions), (5, state.velocities), (6, state.costs)):
             parts.extend(_packed_doubles(field, array))
         for name, values in state.terms.as_dict().items():
@@ -472,7 +557,7 @@ class _Encoders:
             parts.append(_length_delimited(7, term))
         for field, array in ((8, state.pbest_positions), (9, state.pbest_costs), (10, state.pbest_lengths)):
             parts.extend(_packed_doubles(field, array))
-        return b"".join(parts)
+        return parts
 
     def gbest(self, state: SwarmState, path: np.ndarray) -> bytes:
         tau = state.gbest_index
@@ -528,6 +613,10 @@ class _Encoders:
         return message.SerializeToString()
 
     def points(self, state: SwarmState) -> bytes:
+        return b"".join(self.points_parts(state))
+
+    def points_parts(self, state: SwarmState) -> list[Any]:
+        """The waypoints as a foxglove.PointCloud, as buffers to write one after the other."""
         n, k = state.positions.shape[:2]
         words = np.empty((n, k, 6), dtype="<u4")  # one 24-byte point per waypoint, broadcast per particle
         floats = words.view("<f4")
@@ -538,19 +627,23 @@ class _Encoders:
         colours = np.where(state.terms.collision_free, _FREE_RGBA, _COLLIDING_RGBA)
         colours[state.gbest_index] = _GBEST_RGBA
         words[..., 5] = colours[:, None]
-        return self._cloud_message(state.iteration, words)
+        return self._cloud_parts(state.iteration, words)
 
     def _cloud_message(self, iteration: int, words: np.ndarray) -> bytes:
+        return b"".join(self._cloud_parts(iteration, words))
+
+    def _cloud_parts(self, iteration: int, words: np.ndarray) -> list[Any]:
         """A foxglove.PointCloud from rows of six 4-byte words laid out as the point fields.
 
         Encoded as Protobuf orders the fields: the timestamp (1), the fields that never change
-        (2-5, serialized once), then ``data`` (6) straight from the array's buffer.
+        (2-5, serialized once), then ``data`` (6) straight from the array's buffer (``words``
+        belongs to the message: nobody else writes it).
         """
-        stamp = self.fg["Timestamp"]()
-        stamp.seconds, stamp.nanos = divmod(iteration * S.MCAP_NS_PER_ITERATION, 1_000_000_000)
+        seconds, nanos = divmod(iteration * S.MCAP_NS_PER_ITERATION, 1_000_000_000)
+        stamp = _length_delimited(1, _uint(1, seconds) + _uint(2, nanos))  # google.protobuf.Timestamp
+        head = stamp + self._cloud_constant
         data = memoryview(np.ascontiguousarray(words)).cast("B")
-        head = _length_delimited(1, stamp.SerializeToString()) + self._cloud_constant
-        return b"".join((head, _key(6, 2), _varint(data.nbytes), data)) if data.nbytes else head
+        return [head, _key(6, 2) + _varint(data.nbytes), data] if data.nbytes else [head]
 
     def _dots_message(self, iteration: int, lines: list[tuple[np.ndarray, Any]], step: float) -> bytes:
         """Polylines drawn as dots ``step`` apart, one colour each, as a foxglove.PointCloud."""
@@ -577,8 +670,23 @@ class _Encoders:
         return self._dots_message(0, lines, step)
 
     def gbest_points(self, iteration: int, path: np.ndarray, extent: float) -> bytes:
-        """The global best's path as dots (for Rerun), whenever it changes."""
-        return self._dots_message(iteration, [(np.asarray(path, float), _GBEST_RGBA)], extent / 120)
+        """The global best's path as dots (for Rerun), whenever it changes: what
+        ``_dots_message(iteration, [(path, _GBEST_RGBA)], extent / 120)`` writes, in fewer steps."""
+        corners = np.asarray(path, float)
+        legs = np.diff(corners, axis=0)
+        along = np.empty(len(corners))
+        along[0] = 0.0
+        np.cumsum(np.hypot(legs[:, 0], legs[:, 1]), out=along[1:])
+        at = np.linspace(0.0, along[-1], max(int(np.ceil(along[-1] / (extent / 120))), 1) + 1)
+        words = np.empty((len(at), 6), dtype="<u4")
+        floats = words.view("<f4")
+        floats[:, 0] = np.interp(at, along, corners[:, 0])
+        floats[:, 1] = np.interp(at, along, corners[:, 1])
+        floats[:, 2] = 0.0
+        floats[:, 3] = np.nan  # no cost; particle 0
+        words[:, 4] = 0
+        words[:, 5] = _GBEST_RGBA
+        return self._cloud_message(iteration, words)
 
     def _entity(self, entity_id: str, iteration: int) -> Any:
         entity = self.fg["SceneEntity"](frame_id=S.SCENE_FRAME, id=entity_id)
@@ -631,11 +739,18 @@ class _Encoders:
         return update.SerializeToString()
 
     def gbest_scene(self, iteration: int, path: np.ndarray, thickness: float) -> bytes:
-        update = self.fg["SceneUpdate"]()
-        entity = self._entity("gbest/path", iteration)
-        entity.lines.append(self._line(path, (1.0, 0.85, 0.1, 1.0), thickness))
-        update.entities.append(entity)
-        return update.SerializeToString()
+        """foxglove.SceneUpdate with the entity ``gbest/path``, encoded by hand (written whenever
+        the global best changes): the bytes Protobuf writes for :meth:`_line` in :meth:`_entity`."""
+        seconds, nanos = divmod(iteration * S.MCAP_NS_PER_ITERATION, 1_000_000_000)
+        points = b"".join(
+            _length_delimited(5, _double(1, x) + _double(2, y)) for x, y in np.asarray(path, float).tolist()
+        )
+        line = self._gbest_line_pose + _double(3, thickness) + points + self._gbest_line_color  # LINE_STRIP (0): no type
+        entity = (
+            _length_delimited(1, _uint(1, seconds) + _uint(2, nanos))  # google.protobuf.Timestamp
+            + self._gbest_entity_ids + _length_delimited(11, line)
+        )
+        return _length_delimited(2, entity)
 
 
 def _box(xmin: float, ymin: float, xmax: float, ymax: float) -> np.ndarray:

@@ -40,7 +40,12 @@ __all__ = ["RerunRecorder", "cost_height", "default_blueprint", "recording_id"]
 
 APPLICATION_ID = "psoviz"
 _MAX_PARTICLES = 65535  # class ids are uint16
-DEFAULT_BLOCK = 64  # iterations buffered before one send_columns per entity
+DEFAULT_BLOCK = 64  # recorded swarm iterations buffered before one send_columns per entity
+# The time series, the global best and the events are small: to a file they go in blocks this
+# many times longer (13 send_columns per block, each ~0.1 ms); a live viewer gets them as often
+# as the swarm.
+SERIES_BLOCKS = 4
+SWARM_BLOCK_BYTES = 32 << 20  # ... and a swarm block holds at most about this much: fewer iterations for huge swarms
 _NAMESPACE = uuid.UUID("6f1c2a52-5d1e-4d8e-9a34-2f5b8c0e7a11")  # recording ids of psoviz runs
 
 # Colours (RGBA).
@@ -148,10 +153,10 @@ def _occupancy(scenario: Any) -> tuple[np.ndarray, float]:
     image[:] = _FREE
     layers = ((scenario.obstacle_bounds(inflated=True), _INFLATED), (scenario.obstacle_bounds(inflated=False), _OBSTACLE))
     for rects, colour in layers:
-        for x0, y0, x1, y1 in rects:
-            cols = (x >= x0) & (x <= x1)
-            rows = (y >= y0) & (y <= y1)
-            image[np.ix_(rows, cols)] = colour
+        for x0, y0, x1, y1 in rects:  # pixel centres in [x0, x1] x [y0, y1]: x and y are sorted
+            cols = slice(np.searchsorted(x, x0, "left"), np.searchsorted(x, x1, "right"))
+            rows = slice(np.searchsorted(y, y0, "left"), np.searchsorted(y, y1, "right"))
+            image[rows, cols] = colour
     return image, resolution  # row r covers y in [r, r + 1) / resolution: the flip puts it upright
 
 
@@ -164,7 +169,7 @@ def _png(image: np.ndarray) -> bytes:
         return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
 
     header = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)  # 8-bit RGB
-    pixels = zlib.compress(rows.tobytes(), 6)
+    pixels = zlib.compress(rows.tobytes(), 1)  # fastest: the map is mostly flat colour (a few KB anyway)
     return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", pixels) + chunk(b"IEND", b"")
 
 
@@ -314,6 +319,7 @@ class RerunRecorder:
         self.connect = connect
         self.record_every = record_every
         self.block_size = block
+        self.series_block_size = block if spawn or connect else block * SERIES_BLOCKS
         self._rec: Any = None
         self._run: RunInfo | None = None
         self._series: _SeriesBlock | None = None
@@ -537,7 +543,8 @@ class RerunRecorder:
             log(schema.metric_path(name), rr.SeriesLines(names=name.replace("_", " "), colors=_SERIES.get(name)))
         if optimum.reachable:
             log(schema.OPTIMAL_LENGTH_SERIES, rr.SeriesLines(names="optimal length", colors=_OPTIMUM))
-        text = yaml.safe_dump(s.to_dict(), sort_keys=False, default_flow_style=None, allow_unicode=True)
+        dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml when present: the same text, faster
+        text = yaml.dump(s.to_dict(), Dumper=dumper, sort_keys=False, default_flow_style=None, allow_unicode=True)
         log(schema.RUN_SCENARIO, rr.TextDocument(text, media_type=rr.MediaType.TEXT))
 
     def _log_status(self, status: str, result: Result | None) -> None:
@@ -588,7 +595,7 @@ class RerunRecorder:
 
     def _append_series(self, state: SwarmState) -> None:
         if self._series is None:
-            self._series = _SeriesBlock(self.block_size, state.positions.shape[1])
+            self._series = _SeriesBlock(self.series_block_size, state.positions.shape[1])
         b, i = self._series, self._series.count
         b.iterations[i] = state.iteration
         metrics = state.metrics
@@ -602,7 +609,10 @@ class RerunRecorder:
 
     def _append_swarm(self, state: SwarmState) -> None:
         if self._swarm is None:
-            self._swarm = _SwarmBlock(self.block_size, *state.positions.shape[:2])
+            # a snapshot in the block: (n, K, 2) positions and pbest (float64), velocities (float32), 6 (n,) values
+            per_state = state.positions.size * 20 + state.particles * 48
+            capacity = min(self.block_size, max(1, SWARM_BLOCK_BYTES // per_state))
+            self._swarm = _SwarmBlock(capacity, *state.positions.shape[:2])
         b, i = self._swarm, self._swarm.count
         if state.positions.shape != b.positions.shape[1:]:
             raise RecordingError(

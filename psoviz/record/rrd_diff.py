@@ -1,0 +1,530 @@
+"""``psoviz diff`` for two ``.rrd`` recordings, through Rerun's own reader.
+
+Example::
+
+    from psoviz.record.rrd_diff import diff_rrd
+
+    report = diff_rrd(Path("a.rrd"), Path("b.rrd"))
+    print(report.text())
+
+The same report as the MCAP diff (:class:`psoviz.diff.DiffReport`), built from
+what the ``.rrd`` holds:
+
+* metadata: the resolved scenario (``run/scenario``) and ``run/status``'s seed,
+  particles, waypoints, record_every and psoviz version: shown, compared only
+  with ``strict``;
+* every temporal entity on the ``iteration`` timeline, row by row (rows matched
+  by iteration, then by order within it), every component element by element
+  with the tolerances of :mod:`psoviz.diff`;
+* the run's outcome in ``run/status`` (status, stop reason, iterations, final
+  gbest): compared last, as static data.
+
+The static scene (map, obstacles, styling, blueprint) is not compared: it
+follows from the scenario, which is. Rerun stores positions as float32, so a
+difference below float32 resolution (~6e-8 relative) in the run may not show
+here; the MCAP recording is the exact one. ``rtol=0, atol=0`` compares the
+stored values exactly.
+
+The files stream: one entity at a time, chunk by chunk (psoviz writes blocks of
+iterations), so memory does not grow with the length of the run.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+from typing import Any, Iterator
+
+import numpy as np
+
+from ..diff import DEFAULT_ATOL, DEFAULT_RTOL, DiffReport, Divergence, FieldStats, compare_arrays, metadata_differences
+from ..errors import RecordingError
+from . import schema
+
+__all__ = ["diff_rrd"]
+
+_METADATA_FIELDS = ("scenario", "seed", "particles", "waypoints", "record_every", "psoviz_version")
+# Entities compared first (the order a first divergence is looked for within an iteration).
+_ORDER = (
+    schema.SWARM_PATHS, schema.SWARM_WAYPOINTS, schema.SWARM_VELOCITIES, schema.SWARM_PBEST, schema.GBEST_PATH,
+)
+_PER_PARTICLE = {schema.SWARM_PATHS, schema.SWARM_PBEST, schema.SCENE_SWARM}  # instance i is particle i
+_PER_WAYPOINT = {schema.SWARM_WAYPOINTS, schema.SWARM_VELOCITIES}  # instance i is waypoint i % K of particle i // K
+_THINNED = _PER_PARTICLE | _PER_WAYPOINT  # recorded every record_every-th iteration
+_AXES = "xyz"
+_WINDOW = 8  # rows compared at a time: bounds the temporaries
+
+
+def diff_rrd(a: Path, b: Path, *, rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL,
+             strict: bool = False) -> DiffReport:
+    """Compare two psoviz ``.rrd`` recordings; see the module docstring for what is compared."""
+    a, b = Path(a), Path(b)
+    report = DiffReport(str(a), str(b), rtol, atol, strict=strict, kind="rrd")
+    left, right = _Side(a), _Side(b)
+    for key, x, y in metadata_differences(left.metadata, right.metadata):
+        report.metadata[key] = (x, y)
+    thinned = set()
+    if left.status.get("record_every") != right.status.get("record_every"):
+        thinned = _THINNED
+        report.notes.append(
+            f"record_every differs ({left.status.get('record_every')} vs {right.status.get('record_every')}): the swarm "
+            f"entities are compared at the iterations both recorded, the per-iteration ones (gbest, metrics, events) "
+            f"at every iteration"
+        )
+    for side, mine, theirs in (("a", left, right), ("b", right, left)):
+        only = sorted(set(mine.entities) - set(theirs.entities))
+        if only:
+            report.notes.append(f"entities only in {side} ({mine.path.name}): {', '.join(only)}")
+    candidates: list[tuple[int, int, Divergence]] = []
+    iterations: set[int] = set()
+    entities = sorted(set(left.entities) | set(right.entities), key=_rank)
+    for rank, entity in enumerate(entities):
+        if entity not in left.entities or entity not in right.entities:
+            side = left if entity in left.entities else right
+            rows = sum(len(iterations) for iterations, _ in side.batches(entity))
+            report.counts[entity] = (rows, 0) if side is left else (0, rows)
+            continue
+        found = _EntityDiff(report, entity, left.waypoints)
+        counts = [0, 0]
+        for rows_a, rows_b in _aligned(left.batches(entity), right.batches(entity), left.components(entity),
+                                       right.components(entity)):
+            counts[0] += len(rows_a[0])
+            counts[1] += len(rows_b[0])
+            found.run(rows_a, rows_b, skip_unpaired=entity in thinned)
+        report.counts[entity] = (counts[0], counts[1])
+        iterations.update(found.iterations)
+        report.messages_compared += found.rows_compared
+        if found.first is not None:
+            candidates.append((found.first.iteration, rank, found.first))
+    if candidates:
+        report.first = min(candidates, key=lambda c: (c[0], c[1]))[2]
+    report.iterations_compared = len(iterations)
+    _compare_outcome(report, left.status, right.status, skip=("iterations_recorded",) if thinned else ())
+    report.final_gbest = (left.status.get("gbest_cost"), right.status.get("gbest_cost"))
+    return report
+
+
+def _rank(entity: str) -> tuple[int, str]:
+    return (_ORDER.index(entity) if entity in _ORDER else len(_ORDER), entity)
+
+
+def _compare_outcome(report: DiffReport, a: dict[str, Any], b: dict[str, Any], skip: tuple[str, ...]) -> None:
+    """``run/status`` minus the metadata: what the run ended with."""
+    for name in schema.RUN_STATUS_FIELDS:
+        if name in _METADATA_FIELDS or name in skip:
+            continue
+        x, y = a.get(name), b.get(name)
+        if x == y:
+            continue
+        numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (x, y))
+        if numeric:
+            found = compare_arrays(np.array([float(x)]), np.array([float(y)]), report.rtol, report.atol)
+            if found is None:
+                continue
+            abs_diff, rel_diff = found[1], found[2]
+        else:
+            abs_diff = rel_diff = None
+        if report.first is None:
+            report.first = Divergence(schema.RUN_STATUS, None, name, x, y)
+        report.fields.setdefault(f"{schema.RUN_STATUS} {name}", FieldStats()).add(None, abs_diff, rel_diff)
+
+
+# --- one file ----------------------------------------------------------------------------
+
+
+def _failure(path: Path, what: str) -> RecordingError:
+    return RecordingError(f"{path}: {what}")
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return (text[0] if text else type(exc).__name__).replace("Failed to read RRD file at ", "").strip()
+
+
+class _Side:
+    """One ``.rrd``: its status, scenario, temporal entities, and their rows on demand."""
+
+    def __init__(self, path: Path):
+        if not path.exists():
+            raise _failure(path, "no such file")
+        if path.is_dir():
+            raise _failure(path, "is a directory, expected a .rrd recording")
+        import rerun as rr
+
+        self.path = path
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                reader = rr.chunk.RrdReader(path)
+                if not reader.recordings():
+                    raise _failure(path, "holds no Rerun recording (only blueprints?)")
+                try:
+                    self._store: Any = reader.store()  # manifest only; chunks load on demand
+                    columns = list(self._store.schema().component_columns())
+                except Exception:  # noqa: BLE001 - no footer (a killed run): read it all
+                    self._store = reader.stream().collect()
+                    columns = list(self._store.schema().component_columns())
+        except RecordingError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - the reader raises RuntimeError/ValueError with its reason
+            raise _failure(path, f"not a readable Rerun recording ({_first_line(exc)})") from None
+        self.entities: dict[str, list[str]] = {}  # entity (no leading /) -> temporal components
+        for column in columns:
+            entity = column.entity_path.lstrip("/")
+            if column.is_static or entity.startswith("__"):
+                continue
+            self.entities.setdefault(entity, []).append(column.component)
+        for components in self.entities.values():  # archetype components (strips) before AnyValues
+            components.sort(key=lambda c: ":" not in c)
+        self.status = self._static(schema.RUN_STATUS)
+        if not self.status:
+            raise _failure(path, f"a Rerun recording, but not a psoviz one (no {schema.RUN_STATUS} status)")
+        scenario = self._static(schema.RUN_SCENARIO).get("TextDocument:text")
+        self.metadata: dict[str, Any] = {k: self.status.get(k) for k in _METADATA_FIELDS}
+        if scenario:
+            import yaml
+
+            try:
+                self.metadata["scenario"] = yaml.safe_load(scenario)
+            except yaml.YAMLError:
+                self.metadata["scenario"] = scenario
+        self.waypoints = int(self.status.get("waypoints") or 0)
+
+    def _chunks(self, entity: str) -> list[Any]:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                return self._store.stream().filter(content=f"/{entity}").to_chunks()
+        except Exception as exc:  # noqa: BLE001
+            raise _failure(self.path, f"cannot read {entity} ({_first_line(exc)})") from None
+
+    def _static(self, entity: str) -> dict[str, Any]:
+        """The last value of each static component of ``entity`` (one instance each)."""
+        values: dict[str, Any] = {}
+        for chunk in self._chunks(entity):
+            if not chunk.is_static:
+                continue
+            batch = chunk.to_record_batch()
+            for name in batch.schema.names:
+                if name.startswith("rerun.controls"):
+                    continue
+                cells = [c for c in batch.column(name).to_pylist() if c]
+                if cells:
+                    values[name] = cells[-1][0] if len(cells[-1]) == 1 else cells[-1]
+        return values
+
+    def components(self, entity: str) -> list[str]:
+        return self.entities.get(entity, [])
+
+    def batches(self, entity: str) -> Iterator[tuple[np.ndarray, dict[str, Any]]]:
+        """The entity's temporal rows chunk by chunk, in iteration order: iterations, {component: Arrow array}.
+
+        A component a chunk does not have is None. psoviz writes chunks in iteration order; a
+        file whose chunks go back in time is refused rather than compared wrongly.
+        """
+        import pyarrow as pa
+
+        components = self.components(entity)
+        chunks = self._quietly(entity, lambda: iter(self._store.stream().filter(content=f"/{entity}", is_static=False)))
+        last = None
+        while True:
+            # Warnings are silenced around each read, never across a yield: two of these
+            # generators interleave, and catch_warnings restores global state on exit.
+            batch = self._quietly(entity, lambda: _next_batch(chunks))
+            if batch is None:
+                return
+            if schema.TIMELINE not in batch.schema.names:
+                continue
+            iterations = np.asarray(batch.column(schema.TIMELINE), dtype=np.int64)
+            columns = {name: batch.column(name) if name in batch.schema.names else None for name in components}
+            if len(iterations) > 1 and (np.diff(iterations) < 0).any():  # rows in log order within a chunk
+                order = np.argsort(iterations, kind="stable")
+                iterations = iterations[order]
+                columns = {k: None if v is None else v.take(pa.array(order)) for k, v in columns.items()}
+            if last is not None and iterations[0] < last:
+                raise _failure(self.path, f"{entity}: chunks out of iteration order (not written by psoviz?)")
+            last = int(iterations[-1])
+            yield iterations, columns
+
+    def _quietly(self, entity: str, read: Any) -> Any:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                return read()
+        except RecordingError:
+            raise
+        except Exception as exc:  # noqa: BLE001
+            raise _failure(self.path, f"cannot read {entity} ({_first_line(exc)})") from None
+
+
+def _next_batch(chunks: Iterator[Any]) -> Any:
+    """The next non-empty chunk's record batch, or None at the end."""
+    for chunk in chunks:
+        if chunk.num_rows:
+            return chunk.to_record_batch()
+    return None
+
+
+class _Buffer:
+    """Rows of one side read ahead of the other, until both have an iteration complete."""
+
+    def __init__(self, batches: Iterator[tuple[np.ndarray, dict[str, Any]]], components: list[str]):
+        self.batches, self.components = batches, components
+        self.pieces: list[tuple[np.ndarray, dict[str, Any]]] = []
+        self.done = False
+
+    @property
+    def horizon(self) -> float:
+        """Every row before this iteration has been read."""
+        if self.done:
+            return math.inf
+        return self.pieces[-1][0][-1] if self.pieces else -math.inf
+
+    def fill(self) -> None:
+        piece = next(self.batches, None)
+        if piece is None:
+            self.done = True
+        else:
+            self.pieces.append(piece)
+
+    def pop_before(self, cut: float) -> tuple[np.ndarray, dict[str, Any]]:
+        """The buffered rows of iterations before ``cut``, as one (iterations, columns)."""
+        import pyarrow as pa
+
+        taken: list[tuple[np.ndarray, dict[str, Any]]] = []
+        while self.pieces and self.pieces[0][0][0] < cut:
+            iterations, columns = self.pieces.pop(0)
+            n = int(np.searchsorted(iterations, cut, side="left"))
+            if n < len(iterations):  # keep the rest for later
+                self.pieces.insert(0, (iterations[n:], {k: None if v is None else v.slice(n) for k, v in columns.items()}))
+                iterations, columns = iterations[:n], {k: None if v is None else v.slice(0, n) for k, v in columns.items()}
+            taken.append((iterations, columns))
+        if not taken:
+            return np.zeros(0, dtype=np.int64), {}
+        merged: dict[str, Any] = {}
+        for name in self.components:
+            parts = [columns[name] for _, columns in taken]
+            present = [p for p in parts if p is not None]
+            if not present:
+                continue
+            kind = present[0].type
+            parts = [pa.nulls(len(it), type=kind) if p is None else p for p, (it, _) in zip(parts, taken)]
+            merged[name] = parts[0] if len(parts) == 1 else pa.concat_arrays(parts)
+        return np.concatenate([it for it, _ in taken]), merged
+
+
+def _aligned(batches_a: Iterator[Any], batches_b: Iterator[Any], components_a: list[str],
+             components_b: list[str]) -> Iterator[tuple[tuple[np.ndarray, dict[str, Any]], tuple[np.ndarray, dict[str, Any]]]]:
+    """The two sides' rows in windows of whole iterations: a chunk of each in memory at a time."""
+    left, right = _Buffer(batches_a, components_a), _Buffer(batches_b, components_b)
+    while True:
+        cut = min(left.horizon, right.horizon)
+        rows_a, rows_b = left.pop_before(cut), right.pop_before(cut)
+        if len(rows_a[0]) or len(rows_b[0]):
+            yield rows_a, rows_b
+        if left.done and right.done:
+            return
+        behind = left if (left.horizon <= right.horizon and not left.done) or right.done else right
+        behind.fill()
+
+
+# --- one entity --------------------------------------------------------------------------
+
+
+class _EntityDiff:
+    """Compares one entity's rows of two files; fills the report's field statistics."""
+
+    def __init__(self, report: DiffReport, entity: str, waypoints: int):
+        self.report, self.entity, self.waypoints = report, entity, max(waypoints, 1)
+        self.first: Divergence | None = None
+        self.iterations: set[int] = set()
+        self.rows_compared = 0
+
+    def _candidate(self, divergence: Divergence) -> None:
+        if self.first is None or divergence.iteration < self.first.iteration:
+            self.first = divergence
+
+    def _stats(self, component: str, iterations: np.ndarray, abs_diff: float | None, rel_diff: float | None) -> None:
+        stats = self.report.fields.setdefault(f"{self.entity} {component}", FieldStats())
+        stats.iterations_differing += len(np.unique(iterations))
+        if abs_diff is None or stats.max_abs is None:
+            stats.max_abs = stats.max_rel = None
+        else:
+            stats.max_abs = max(stats.max_abs, abs_diff)
+            stats.max_rel = max(stats.max_rel or 0.0, rel_diff or 0.0)
+        low, high = int(iterations.min()), int(iterations.max())
+        stats.first = low if stats.first is None else min(stats.first, low)
+        stats.last = high if stats.last is None else max(stats.last, high)
+
+    def run(self, a: tuple[np.ndarray, dict[str, Any]], b: tuple[np.ndarray, dict[str, Any]],
+            skip_unpaired: bool) -> None:
+        """Compare one window of rows (whole iterations) of each side."""
+        import pyarrow as pa
+
+        (it_a, cols_a), (it_b, cols_b) = a, b
+        ia, ib, only_a, only_b = _match(it_a, it_b)
+        self.iterations.update(int(i) for i in it_a[ia])
+        self.rows_compared += len(ia)
+        if not skip_unpaired:
+            for rows, iterations, in_a in ((only_a, it_a, True), (only_b, it_b, False)):
+                if len(rows):
+                    where = iterations[rows]
+                    self._stats("(row)", where, None, None)
+                    self._candidate(Divergence(self.entity, int(where.min()), "(message)",
+                                               "present" if in_a else "(missing)", "(missing)" if in_a else "present"))
+        iterations = it_a[ia]
+        for component in list(cols_a) + [c for c in cols_b if c not in cols_a]:
+            if component not in cols_a or component not in cols_b:
+                present = cols_a if component in cols_a else cols_b
+                if len(iterations):
+                    self._stats(component, iterations, None, None)
+                    self._candidate(Divergence(self.entity, int(iterations.min()), component,
+                                               "present" if present is cols_a else "(missing)",
+                                               "present" if present is cols_b else "(missing)"))
+                continue
+            for start in range(0, len(ia), _WINDOW):  # bounded temporaries, whatever the run's length
+                rows = slice(start, start + _WINDOW)
+                self._column(component, iterations[rows], cols_a[component].take(pa.array(ia[rows])),
+                             cols_b[component].take(pa.array(ib[rows])))
+
+    def _column(self, component: str, iterations: np.ndarray, x: Any, y: Any) -> None:
+        if not len(iterations):
+            return
+        levels_a, leaves_a, point_size = _unnest(x)
+        levels_b, leaves_b, _ = _unnest(y)
+        if len(levels_a) != len(levels_b) or leaves_a.type != leaves_b.type and not (
+                _is_numeric(leaves_a) and _is_numeric(leaves_b)):
+            self._stats(component + ".type", iterations, None, None)
+            self._candidate(Divergence(self.entity, int(iterations[0]), component + ".type", str(x.type), str(y.type)))
+            return
+        bounds_a, bounds_b = _row_bounds(levels_a, len(x)), _row_bounds(levels_b, len(y))
+        counts_a, counts_b = np.diff(bounds_a), np.diff(bounds_b)
+        same = counts_a == counts_b
+        if not same.all():
+            rows = np.flatnonzero(~same)
+            self._stats(component + ".shape", iterations[rows], None, None)
+            r = rows[0]
+            self._candidate(Divergence(self.entity, int(iterations[r]), component + " values",
+                                       f"{counts_a[r]} values", f"{counts_b[r]} values"))
+        keep_a, keep_b = np.repeat(same, counts_a), np.repeat(same, counts_b)
+        va, vb = _values(leaves_a)[keep_a], _values(leaves_b)[keep_b]
+        if _is_numeric(leaves_a) and _is_numeric(leaves_b):
+            found = compare_arrays(va.astype(np.float64), vb.astype(np.float64), self.report.rtol, self.report.atol)
+            if found is None:
+                return
+            bad, abs_diff, rel_diff = found
+        else:
+            bad = va != vb
+            if not bad.any():
+                return
+            abs_diff = rel_diff = None
+        # Back from compared leaves to rows: the compared rows' leaves are contiguous runs.
+        kept_rows = np.flatnonzero(same)
+        starts = np.concatenate([[0], np.cumsum(counts_a[kept_rows])])
+        bad_before = np.concatenate([[0], np.cumsum(bad)])
+        bad_rows = kept_rows[(bad_before[starts[1:]] - bad_before[starts[:-1]]) > 0]
+        self._stats(component, iterations[bad_rows], abs_diff, rel_diff)
+        j = int(np.argmax(bad))  # the first bad compared leaf
+        row_position = int(np.searchsorted(starts, j, side="right") - 1)
+        row = kept_rows[row_position]
+        leaf = int(bounds_a[row] + (j - starts[row_position]))
+        index = _index_path(levels_a, leaf, bounds_a[row])
+        name, particle = self._name(component, index, levels_a, row, point_size)
+        self._candidate(Divergence(self.entity, int(iterations[row]), name, _item(va[j]), _item(vb[j]), particle))
+
+    def _name(self, component: str, index: list[int], levels: list[np.ndarray], row: int,
+              point_size: int | None) -> tuple[str, int | None]:
+        """``LineStrips2D:strips`` at (12, 4, 1) on the swarm's paths -> ``strips[4].y``, particle 12."""
+        short = component.split(":")[-1]
+        particle = None
+        if index and self.entity in _PER_PARTICLE:
+            particle, index = index[0], index[1:]
+        elif index and self.entity in _PER_WAYPOINT:
+            particle, waypoint = divmod(index[0], self.waypoints)
+            index = [waypoint] + index[1:]
+        elif len(index) >= 1 and len(levels) and levels[0][row + 1] - levels[0][row] == 1:
+            index = index[1:]  # a single instance (a scalar, one strip): no [0]
+        if index and point_size in (2, 3):
+            *rest, axis = index
+            return short + "".join(f"[{i}]" for i in rest) + "." + _AXES[axis], particle
+        return short + "".join(f"[{i}]" for i in index), particle
+
+
+def _match(it_a: np.ndarray, it_b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Row indices pairing a's and b's rows by (iteration, n-th row of that iteration); the unpaired ones."""
+    def keys(iterations: np.ndarray) -> np.ndarray:
+        nth = np.zeros(len(iterations), dtype=np.int64)
+        if len(iterations):
+            starts = np.flatnonzero(np.r_[True, iterations[1:] != iterations[:-1]])
+            lengths = np.diff(np.r_[starts, len(iterations)])
+            nth = np.arange(len(iterations)) - np.repeat(starts, lengths)
+        return np.rec.fromarrays([iterations.astype(np.int64), nth], names="iteration,nth")
+
+    ka, kb = keys(it_a), keys(it_b)
+    common, ia, ib = np.intersect1d(ka, kb, return_indices=True)
+    only_a = np.setdiff1d(np.arange(len(ka)), ia)
+    only_b = np.setdiff1d(np.arange(len(kb)), ib)
+    return ia, ib, only_a, only_b
+
+
+def _unnest(array: Any) -> tuple[list[np.ndarray], Any, int | None]:
+    """The offsets of each list level (each from 0), the primitive leaves, and the size of
+    the innermost level when it is a fixed-size list (a point's coordinates)."""
+    import pyarrow as pa
+
+    levels: list[np.ndarray] = []
+    fixed: int | None = None
+    while True:
+        kind = array.type
+        if pa.types.is_fixed_size_list(kind):
+            levels.append(np.arange(len(array) + 1, dtype=np.int64) * kind.list_size)
+            fixed = kind.list_size
+            array = array.flatten()
+        elif pa.types.is_list(kind) or pa.types.is_large_list(kind):
+            offsets = np.asarray(array.offsets, dtype=np.int64)
+            levels.append(offsets - offsets[0])
+            fixed = None
+            array = array.flatten()
+        else:
+            return levels, array, fixed
+
+
+def _row_bounds(levels: list[np.ndarray], rows: int) -> np.ndarray:
+    """For each row, where its leaves start (and, last, where the last one ends)."""
+    bounds = np.arange(rows + 1, dtype=np.int64)
+    for offsets in levels:
+        bounds = offsets[bounds]
+    return bounds
+
+
+def _index_path(levels: list[np.ndarray], leaf: int, row_start: int) -> list[int]:
+    """The leaf's index at each level within its row, outermost first."""
+    path: list[int] = []
+    element = leaf
+    for offsets in reversed(levels[1:]):
+        parent = int(np.searchsorted(offsets, element, side="right") - 1)
+        path.append(element - int(offsets[parent]))
+        element = parent
+    first = levels[0] if levels else None
+    if first is not None:
+        row = int(np.searchsorted(first, element, side="right") - 1)
+        path.append(element - int(first[row]))
+    return path[::-1]
+
+
+def _is_numeric(array: Any) -> bool:
+    import pyarrow as pa
+
+    kind = array.type
+    return pa.types.is_floating(kind) or pa.types.is_integer(kind)
+
+
+def _values(array: Any) -> np.ndarray:
+    if _is_numeric(array):
+        return np.asarray(array.fill_null(0) if array.null_count else array)
+    return np.asarray(array.to_pylist(), dtype=object)
+
+
+def _item(value: Any) -> Any:
+    return value.item() if isinstance(value, np.generic) else value
