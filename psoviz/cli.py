@@ -36,6 +36,10 @@ class PsovizGroup(click.Group):
         except PsovizError as exc:
             click.echo(f"psoviz: error: {exc}", err=True)
             ctx.exit(exc.exit_code)
+        except OSError as exc:  # a file psoviz was asked to read or write, e.g. an --out it cannot create
+            where = f"{exc.filename}: " if exc.filename else ""
+            click.echo(f"psoviz: error: {where}{exc.strerror or exc}", err=True)
+            ctx.exit(2)
 
 
 @click.group(cls=PsovizGroup, context_settings={"help_option_names": ["-h", "--help"]})
@@ -162,7 +166,11 @@ def run(
     if not quiet and not as_json and sys.stderr.isatty():
         observers.append(_Progress(problem.pso.iterations))
     with _sigterm_as_interrupt():
-        result = plan(problem, observers=observers, optimum=optimum)
+        try:
+            result = plan(problem, observers=observers, optimum=optimum)
+        except KeyboardInterrupt:  # before the first iteration: nothing was recorded
+            click.echo("psoviz: interrupted before the first iteration; no recording written", err=True)
+            sys.exit(EXIT_INTERRUPTED)
     files = [r.path for r in recorders if getattr(r, "path", None) is not None]
     figures: list[Path] = []
     if render_figures and not result.interrupted:

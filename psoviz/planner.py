@@ -18,6 +18,7 @@ from . import pso
 from ._version import __version__
 from .cost import SwarmCost, make_cost
 from .errors import PsovizError, RecordingError
+from .interrupts import HeldInterrupts
 from .geometry import CONTACT_TOLERANCE, path_clearance, path_collision_length, path_smoothness, polyline_length
 from .reference import Optimum, optimum_for
 from .scenario import Scenario
@@ -72,7 +73,7 @@ class Result:
 
     @property
     def gap_percent(self) -> float:
-        if not self.optimum.reachable or not self.collision_free:
+        if not self.optimum.reachable or not self.collision_free or self.optimum.length == 0:
             return float("nan")
         gap = (self.path_length / self.optimum.length - 1.0) * 100.0
         # Equal lengths summed in another order can differ in the last bits; that is no gap.
@@ -169,6 +170,7 @@ def plan(
     info = RunInfo(scenario=scenario, seed=settings.seed, optimum=optimum, cost=cost, versions=versions())
 
     began = time.perf_counter()
+    held = HeldInterrupts()  # Ctrl-C waits until every observer has the whole iteration
     opened: list[Observer] = []
     state: pso.SwarmState | None = None
     first_feasible: int | None = None
@@ -181,23 +183,30 @@ def plan(
         if settings.init == "expert" and optimum.reachable:
             seeds = cost.encode(optimum.path, settings.waypoints)[None]
         state = pso.initialize(settings, cost, bounds, scenario.start, scenario.goal, rng, seeds)
+        held.install()
         while True:
-            if first_feasible is None and state.terms.collision_free[state.gbest_index]:
+            if first_feasible is None and state.gbest_cost == state.gbest_length:  # no penalty: collision-free
                 first_feasible = state.iteration
             reason = pso.stop_reason(state, settings)
             if reason is not None:
                 state = replace(state, events=state.events + (f"stop: {reason}",))
-            for sink in sinks:
-                _call(sink, "write", state)
+            held.holding = True
+            try:
+                for sink in sinks:
+                    _call(sink, "write", state)
+            finally:
+                held.release()  # a held Ctrl-C raises KeyboardInterrupt here, between iterations
             if reason is not None:
                 break
             state = pso.step(state, settings, cost, bounds, rng)
     except KeyboardInterrupt:
         reason = "interrupted"
     except BaseException:
+        held.uninstall()
         for sink in opened:
             _close_quietly(sink, None)
         raise
+    held.uninstall()
     if state is None:
         for sink in opened:
             _close_quietly(sink, None)
@@ -258,7 +267,10 @@ def _judge(
         path=path,
         path_length=float(polyline_length(path)),
         cost=state.gbest_cost,
-        collision_free=inside <= CONTACT_TOLERANCE and outside <= CONTACT_TOLERANCE,
+        # Exactly verified, and free by the cost's own rules too (cells mode forbids cutting
+        # a blocked cell's corner, which the continuous check alone would allow).
+        collision_free=inside <= CONTACT_TOLERANCE and outside <= CONTACT_TOLERANCE
+        and state.gbest_cost == state.gbest_length,
         collision_length=inside,
         out_of_bounds_length=outside,
         smoothness=path_smoothness(path),

@@ -179,7 +179,12 @@ def _show(value: Any) -> str:
 
 
 def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    if not isinstance(value, (int, float)) or isinstance(value, bool):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:  # an integer too large for a float
+        return False
 
 
 def _number(f: _Fields, where: str, value: Any, minimum: float | None = None, positive: bool = False) -> float:
@@ -337,6 +342,10 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
 def _check_geometry(scenario: Scenario, top: _Fields) -> None:
     if 2 * scenario.clearance >= min(scenario.width, scenario.height):
         top.fail("robot.clearance", "expected a robot smaller than the world", scenario.clearance)
+    if scenario.start == scenario.goal:
+        top.fail("goal", "expected a point other than the start", list(scenario.goal))
+    if scenario.pso.mode == "cells" and tuple(map(math.floor, scenario.start)) == tuple(map(math.floor, scenario.goal)):
+        top.fail("goal", "expected a cell other than the start's (pso.mode: cells)", list(scenario.goal))
     xmin, ymin, xmax, ymax = scenario.free_box()
     rects = scenario.obstacle_bounds()
     for key in ("start", "goal"):

@@ -33,7 +33,7 @@ from psoviz.render import NoAdapterError, check_renderer
 
 from conftest import PAPER_SCENARIOS, SCENARIOS
 
-Image = pytest.importorskip("PIL.Image", reason="image checks need Pillow (pip install pillow)")
+from PIL import Image
 
 TINY = {"particles": 10, "iterations": 10}
 SIZE = (320, 200)

@@ -52,7 +52,9 @@ def test_personal_bests_never_get_worse_and_the_global_best_is_the_best_of_them(
         assert after.gbest_cost <= before.gbest_cost
     for state in states:
         assert state.gbest_cost == state.pbest_costs.min()
-        assert np.all(state.pbest_costs <= np.maximum.accumulate([s.costs for s in states[: state.iteration + 1]], axis=0)[-1])
+        # a personal best is no worse than the best position the particle has visited
+        visited_best = np.minimum.accumulate([s.costs for s in states[: state.iteration + 1]], axis=0)[-1]
+        assert np.all(state.pbest_costs <= visited_best)
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -123,7 +125,7 @@ def test_the_global_best_particle_is_perturbed_around_the_global_best_eq_5():
     assert np.array_equal(without.positions[tau], state.positions[tau])  # at its pbest, at rest: stays
 
 
-def test_rho_doubles_after_repeated_successes_and_halves_after_failures():
+def test_rho_halves_after_repeated_failures_of_the_perturbation():
     scenario = load_scenario(SCENARIOS / "no_obstacle.yaml").with_pso(particles=20, iterations=200)
     _, states = run_states(scenario)
     events = " ".join(e for s in states for e in s.events)

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import psoviz
+from psoviz import interrupts
 from psoviz.errors import RecordingError
 from psoviz.record import mcap_sink
 from psoviz.record import schema as S
@@ -241,7 +242,7 @@ def test_ctrl_c_between_iterations_is_raised_at_once_and_the_handler_is_put_back
     import signal
 
     before = signal.getsignal(signal.SIGINT)
-    held = mcap_sink._HeldInterrupts()
+    held = interrupts.HeldInterrupts()
     held.install()
     try:
         with pytest.raises(KeyboardInterrupt):
@@ -339,7 +340,7 @@ def test_ctrl_c_during_a_write_waits_until_the_iteration_is_written():
 
     reached_the_end = False
     with pytest.raises(KeyboardInterrupt):
-        with mcap_sink._signals_deferred():
+        with interrupts.signals_deferred():
             os.kill(os.getpid(), signal.SIGINT)
             reached_the_end = True
     assert reached_the_end

@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("rerun")
-pytest.importorskip("datafusion")
+import datafusion  # noqa: F401  (reading .rrd back needs it; a missing one must fail, not skip)
+import rerun  # noqa: F401
 
 import psoviz  # noqa: E402
 from psoviz.cost import make_cost  # noqa: E402

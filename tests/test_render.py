@@ -33,12 +33,12 @@ from psoviz.render import (
     render,
 )
 
-Image = pytest.importorskip("PIL.Image", reason="image checks need Pillow (pip install pillow)")
-rerun_sink = pytest.importorskip("psoviz.record.rerun_sink")
+from PIL import Image
+from psoviz.record import rerun_sink
 
 ROOT = Path(__file__).resolve().parents[1]
 SIZE = (1600, 900)
-# The recorder's colours (RGB). They live in rerun_sink for now; see the report to the lead.
+# The recorder's colours (RGB), as rerun_sink draws them.
 OBSTACLE = rerun_sink._OBSTACLE[:3]
 GBEST = rerun_sink._GBEST[:3]
 OPTIMUM = rerun_sink._OPTIMUM[:3]

@@ -126,7 +126,7 @@ def test_clearance_inflates_obstacles_and_shrinks_the_world(tmp_path):
     assert s.free_box().tolist() == [0.25, 0.25, 9.75, 9.75]
 
 
-def test_a_start_closer_to_an_obstacle_than_the_clearance_is_refused(tmp_path):
+def test_a_start_closer_to_the_border_than_the_clearance_is_refused(tmp_path):
     data = with_change("robot.clearance", 0.6)
     with pytest.raises(ScenarioError, match="start: expected a point at least 0.6 from the border"):
         load_scenario(write(tmp_path, data))
@@ -135,3 +135,21 @@ def test_a_start_closer_to_an_obstacle_than_the_clearance_is_refused(tmp_path):
 def test_every_shipped_scenario_is_valid():
     for path in sorted(SCENARIOS.glob("*.yaml")):
         assert load_scenario(path).name == path.stem
+
+
+def test_a_start_closer_to_an_obstacle_than_the_clearance_is_refused(tmp_path):
+    data = with_change("robot.clearance", 0.3)
+    data["start"] = [2.8, 3.5]  # 0.2 left of the cell at (3.5, 3.5)
+    with pytest.raises(ScenarioError, match=r"start: expected a free point, but it lies inside obstacles\[0\]"):
+        load_scenario(write(tmp_path, data))
+
+
+def test_a_goal_at_the_start_is_refused(tmp_path):
+    data = with_change("goal", [0.5, 0.5])
+    with pytest.raises(ScenarioError, match="goal: expected a point other than the start"):
+        load_scenario(write(tmp_path, data))
+
+
+def test_a_number_too_large_for_a_float_is_a_clear_error(tmp_path):
+    with pytest.raises(ScenarioError, match="start: expected two numbers"):
+        load_scenario(write(tmp_path, with_change("start", [10**400, 1])))

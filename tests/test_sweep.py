@@ -32,7 +32,7 @@ def test_a_process_pool_gives_the_same_rows_as_a_serial_run_in_job_order():
 
 
 def test_a_local_dask_cluster_gives_the_same_rows():
-    distributed = pytest.importorskip("dask.distributed")
+    from dask import distributed
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         on_dask = sweep(jobs(), dask_address=cluster.scheduler_address)
     assert without_time(on_dask) == without_time(sweep(jobs(), workers=1))

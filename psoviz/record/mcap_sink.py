@@ -41,6 +41,7 @@ from typing import TYPE_CHECKING, Any, BinaryIO, Iterator
 
 import numpy as np
 
+from ..interrupts import HeldInterrupts, signals_deferred
 from ..errors import InputError, RecordingError
 from . import schema as S
 
@@ -105,7 +106,7 @@ class McapRecorder:
         self._swarm_messages = 0
         self._last_leader: tuple[int, float] | None = None  # (gbest index, gbest cost) last drawn
         self._route: Any = None
-        self._interrupts = _HeldInterrupts()
+        self._interrupts = HeldInterrupts()
 
     # --- the observer protocol ---------------------------------------------------
 
@@ -125,7 +126,7 @@ class McapRecorder:
         self._extent = max(run.scenario.width, run.scenario.height)
         self._thickness = self._extent * 0.006
         try:
-            with _signals_deferred():
+            with signals_deferred():
                 writer = Writer(
                     self._file,
                     chunk_size=CHUNK_SIZE,
@@ -202,7 +203,7 @@ class McapRecorder:
             self._abort()
             return
         try:
-            with _signals_deferred():  # a Ctrl-C now is delivered after the file is finished
+            with signals_deferred():  # a Ctrl-C now is delivered after the file is finished
                 self._finish(result)
         except RecordingError:
             self._abort()
@@ -285,89 +286,6 @@ class McapRecorder:
 
 def _reason(exc: OSError) -> str:
     return exc.strerror or str(exc)
-
-
-_HELD_SIGNALS = (signal.SIGINT, signal.SIGTERM)
-
-
-@contextlib.contextmanager
-def _signals_deferred() -> Iterator[None]:
-    """Hold Ctrl-C (SIGINT) and SIGTERM until the block ends, then deliver them.
-
-    Python handlers run in the main thread between bytecodes, so a KeyboardInterrupt could
-    otherwise land in the middle of the mcap writer appending a record and leave a corrupt
-    file. Swapping the Python-level handler works whatever other threads exist (a signal
-    mask would not: the kernel hands the signal to any thread that does not block it).
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    pending: list[int] = []
-    previous: dict[int, Any] = {}
-    for signum in _HELD_SIGNALS:
-        handler = signal.getsignal(signum)
-        if handler is not None:  # None: installed outside Python, leave it alone
-            previous[signum] = signal.signal(signum, lambda number, frame: pending.append(number))
-    try:
-        yield
-    finally:
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
-        for signum in pending:
-            signal.raise_signal(signum)
-
-
-class _HeldInterrupts:
-    """:func:`_signals_deferred` for every iteration of a run, at the cost of setting a flag.
-
-    Swapping handlers costs ~15 us (each ``signal.signal`` is a system call), a few percent
-    of a small run when paid per iteration. So the handler is installed once, while the
-    recording is open: when ``holding``, a SIGINT or SIGTERM waits for :meth:`release`;
-    otherwise it goes at once to the handler that was there before (Ctrl-C raises
-    KeyboardInterrupt as usual; a default SIGTERM still ends the process).
-    """
-
-    def __init__(self) -> None:
-        self.holding = False
-        self._pending: list[int] = []
-        self._previous: dict[int, Any] = {}
-
-    def install(self) -> None:
-        if self._previous or threading.current_thread() is not threading.main_thread():
-            return
-        for signum in _HELD_SIGNALS:
-            handler = signal.getsignal(signum)
-            if handler is not None:  # None: installed outside Python, leave it alone
-                self._previous[signum] = signal.signal(signum, self._handle)
-
-    def uninstall(self) -> None:
-        """Put the previous handlers back (unless someone replaced ours meanwhile: then ours
-        stays in their chain and keeps passing signals on)."""
-        for signum, previous in self._previous.items():
-            if signal.getsignal(signum) == self._handle:
-                signal.signal(signum, previous)
-        self.release()
-
-    def release(self) -> None:
-        self.holding = False
-        if self._pending:
-            pending, self._pending = self._pending, []
-            for signum in pending:
-                self._deliver(signum, None)
-
-    def _handle(self, signum: int, frame: Any) -> None:
-        if self.holding:
-            self._pending.append(signum)
-        else:
-            self._deliver(signum, frame)
-
-    def _deliver(self, signum: int, frame: Any) -> None:
-        previous = self._previous.get(signum, signal.SIG_DFL)
-        if callable(previous):
-            previous(signum, frame)
-        elif previous == signal.SIG_DFL:  # what the signal would have done without us
-            signal.signal(signum, signal.SIG_DFL)
-            signal.raise_signal(signum)
 
 
 def _number(x: float) -> str:

@@ -14,7 +14,6 @@ WORLD_3D = "world3d"  # obstacles as blocks, the swarm lifted by cost
 METRICS = "metrics"  # time series, one Scalars entity per metric
 EVENTS = "events"  # TextLog of gbest improvements, rho changes, the stop reason
 RUN = "run"  # the scenario document and the run's status (complete / interrupted)
-# (Rerun recorder: add finer entity paths below this line.)
 # 2D map, static (the WORLD_2D root carries the y-up flip and the particle AnnotationContext).
 MAP_IMAGE = f"{WORLD_2D}/map"  # occupancy image: free space, obstacles, inflated footprint
 MAP_GRID = f"{WORLD_2D}/grid"
@@ -66,7 +65,6 @@ def metric_path(name: str) -> str:
 
 
 # --- MCAP ----------------------------------------------------------------------
-# (MCAP recorder: add topics and schema names below this line.)
 # Plain data only: psoviz/record/mcap_sink.py builds the Protobuf descriptors from it at run
 # time (no protoc, no generated code) and embeds them in every file.
 MCAP_PROFILE = "psoviz"  # Header.profile; readers refuse an MCAP without it
