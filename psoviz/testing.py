@@ -8,7 +8,7 @@ In your own tests::
     def test_my_planner_change_keeps_the_run(tmp_path):
         scenario = psoviz.load_scenario("scenarios/three_obstacles.yaml").with_pso(particles=30, iterations=60)
         record_mcap(scenario, tmp_path / "run.mcap")
-        assert_recordings_match("tests/golden/three_obstacles.mcap", tmp_path / "run.mcap")
+        assert_recordings_match("recordings/golden/three_obstacles.mcap", tmp_path / "run.mcap")
 
 On a mismatch the AssertionError's message is the ``psoviz diff`` report: the
 first divergence in words, then what differs by field.
