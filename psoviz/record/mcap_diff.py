@@ -24,8 +24,8 @@ Compared: ``/psoviz/swarm``, ``/psoviz/gbest``, ``/psoviz/metrics``,
 counts are compared. ``/psoviz/run`` is the metadata.
 
 ``benchmarks/bench_diff.py``: two 1000 particles x 1000 iterations files
-(0.5 GB each) diff in about 2.8 s when identical and 4.2 s when every message
-differs, in ~75 MB of resident memory (~60 MB of it the imports).
+(0.5 GB each) diff in about 1.4 s when identical and 3.2 s when almost every
+message differs, in ~75 MB of resident memory (~70 MB of it the imports).
 """
 
 from __future__ import annotations
