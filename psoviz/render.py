@@ -641,22 +641,16 @@ def _feed(process: subprocess.Popen[bytes], files: Sequence[Path]) -> None:
 
 def _kill_group(process: subprocess.Popen[bytes]) -> None:
     """SIGTERM the viewer's process group, SIGKILL what is left; reap the launcher."""
-    try:
-        os.killpg(process.pid, signal.SIGTERM)
-    except (ProcessLookupError, PermissionError):
-        pass
-    try:
-        process.wait(timeout=3.0)
-    except subprocess.TimeoutExpired:
-        pass
-    try:  # whatever else of the group is left (the wrapper's child, if a wrapper ran)
-        os.killpg(process.pid, signal.SIGKILL)
-    except (ProcessLookupError, PermissionError):
-        pass
-    try:
-        process.wait(timeout=3.0)
-    except subprocess.TimeoutExpired:
-        pass
+    # SIGKILL second: whatever of the group is left (the wrapper's child, if a wrapper ran).
+    for signum in (signal.SIGTERM, signal.SIGKILL):
+        try:
+            os.killpg(process.pid, signum)
+        except (ProcessLookupError, PermissionError):
+            pass
+        try:
+            process.wait(timeout=3.0)
+        except subprocess.TimeoutExpired:
+            pass
     if process.stdin is not None:
         try:
             process.stdin.close()

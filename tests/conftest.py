@@ -35,3 +35,20 @@ PAPER_SCENARIOS = ("no_obstacle", "one_obstacle", "two_obstacles", "three_obstac
 @pytest.fixture
 def scenarios_dir() -> Path:
     return SCENARIOS
+
+
+@pytest.fixture(scope="session")
+def renderer() -> None:
+    """The headless viewer works here, or the test is skipped saying why.
+
+    Only a missing graphics adapter skips, and not under PSOVIZ_REQUIRE_RENDER=1 (CI), where
+    it fails: any other render failure is a failure.
+    """
+    from psoviz.render import NoAdapterError, check_renderer
+
+    try:
+        check_renderer()
+    except NoAdapterError as exc:
+        if os.environ.get("PSOVIZ_REQUIRE_RENDER") == "1":
+            pytest.fail(f"PSOVIZ_REQUIRE_RENDER=1 but {exc}")
+        pytest.skip(f"no headless renderer on this machine: {exc}")

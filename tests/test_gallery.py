@@ -8,7 +8,6 @@ makes them fail. Any other render failure fails.
 from __future__ import annotations
 
 import math
-import os
 import time
 from pathlib import Path
 
@@ -29,7 +28,6 @@ from psoviz.gallery import (
     readme_text,
     table_row,
 )
-from psoviz.render import NoAdapterError, check_renderer
 
 from conftest import PAPER_SCENARIOS, SCENARIOS
 
@@ -38,17 +36,6 @@ from PIL import Image
 TINY = {"particles": 10, "iterations": 10}
 SIZE = (320, 200)
 GIF_SIZE = (160, 160)
-
-
-@pytest.fixture(scope="module")
-def renderer() -> None:
-    """The headless viewer works here, or the test is skipped (or failed) saying why."""
-    try:
-        check_renderer()
-    except NoAdapterError as exc:
-        if os.environ.get("PSOVIZ_REQUIRE_RENDER") == "1":
-            pytest.fail(f"PSOVIZ_REQUIRE_RENDER=1 but {exc}")
-        pytest.skip(f"no headless renderer on this machine: {exc}")
 
 
 @pytest.fixture(scope="module")

@@ -50,17 +50,6 @@ TOLERANCE = 12  # per channel: the colours come out exact, antialiased edges asi
 # --- fixtures ------------------------------------------------------------------------------
 
 
-@pytest.fixture(scope="session")
-def renderer() -> None:
-    """The headless viewer works here, or the test is skipped (or failed) saying why."""
-    try:
-        check_renderer()
-    except NoAdapterError as exc:
-        if os.environ.get("PSOVIZ_REQUIRE_RENDER") == "1":
-            pytest.fail(f"PSOVIZ_REQUIRE_RENDER=1 but {exc}")
-        pytest.skip(f"no headless renderer on this machine: {exc}")
-
-
 @pytest.fixture(scope="module")
 def scenario() -> psoviz.Scenario:
     return psoviz.load_scenario(ROOT / "scenarios" / "one_obstacle.yaml").with_pso(particles=20, iterations=20)

@@ -33,11 +33,9 @@ import functools
 import json
 import math
 import os
-import signal
 import struct
-import threading
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, BinaryIO, Iterator
+from typing import TYPE_CHECKING, Any, BinaryIO
 
 import numpy as np
 
