@@ -5,7 +5,7 @@ waypoints, goal. The cost is::
 
     total = length + collision + bounds
     collision = penalty * (length inside + escape depth) + infeasible_offset * [length inside > 0]
-    bounds    = penalty * (length outside the world shrunk by the clearance)
+    bounds    = penalty * (length outside the world shrunk by the clearance) + infeasible_offset * [that > 0]
 
 The length-proportional part pulls colliding paths out smoothly; the offset
 makes every collision-free path cheaper than every colliding one of similar

@@ -18,7 +18,7 @@ refines the winning path. The global best is always the best of all particles.
 
 Usage::
 
-    state = initialize(settings, cost, bounds, rng)
+    state = initialize(settings, cost, bounds, start, goal, rng)
     while stop_reason(state, settings) is None:
         state = step(state, settings, cost, bounds, rng)
 
@@ -37,6 +37,11 @@ from .cost import CostTerms, SwarmCost
 from .scenario import PSOSettings
 
 __all__ = ["SwarmState", "initialize", "step", "stop_reason"]
+
+# Initialization, not tuned per scenario (see _random_paths):
+ONE_VIA_SHARE = 0.5  # share of particles detouring through one via point; the others through two
+WAYPOINT_JITTER = 0.5  # spacing jitter of waypoints along a detour, in units of the even spacing
+INITIAL_SPEED = 0.1  # initial velocities are uniform within this fraction of v_max
 
 
 def _frozen(array: np.ndarray) -> np.ndarray:
@@ -162,14 +167,14 @@ def _random_paths(settings: PSOSettings, start: np.ndarray, goal: np.ndarray, bo
     """
     n, k = settings.particles, settings.waypoints
     vias = rng.uniform(bounds[:2], bounds[2:], size=(n, 2, 2))
-    one_via = rng.random(n) < 0.5
+    one_via = rng.random(n) < ONE_VIA_SHARE
     vias[one_via, 1] = vias[one_via, 0]
     corners = np.concatenate(
         [np.broadcast_to(start, (n, 1, 2)), vias, np.broadcast_to(goal, (n, 1, 2))], axis=1
     )  # (n, 4, 2)
     legs = np.linalg.norm(np.diff(corners, axis=1), axis=-1)  # (n, 3)
     cumulative = np.concatenate([np.zeros((n, 1)), np.cumsum(legs, axis=1)], axis=1)  # (n, 4)
-    jitter = rng.uniform(-0.5, 0.5, size=(n, k)) / (k + 1)
+    jitter = rng.uniform(-WAYPOINT_JITTER, WAYPOINT_JITTER, size=(n, k)) / (k + 1)
     fractions = np.sort(np.clip((np.arange(1, k + 1) / (k + 1)) + jitter, 0.0, 1.0), axis=1)
     arc = fractions * cumulative[:, -1:]
     leg = np.clip((arc[:, :, None] >= cumulative[:, None, 1:-1]).sum(-1), 0, 2)  # (n, k)
@@ -194,7 +199,7 @@ def initialize(
     if seed_positions is not None:
         positions[: len(seed_positions)] = seed_positions
     v_max = settings.velocity_clamp * _extent(bounds)
-    velocities = rng.uniform(-1.0, 1.0, size=positions.shape) * v_max * 0.1
+    velocities = rng.uniform(-1.0, 1.0, size=positions.shape) * v_max * INITIAL_SPEED
     terms = cost(positions)
     costs = terms.total
     gbest = int(np.argmin(costs))
