@@ -241,10 +241,11 @@ def step(
         r3 = rng.random(x.shape[1:])
         velocities[tau] = gbest - x[tau] + omega * v[tau] + state.rho * (1.0 - 2.0 * r3)  # (5)
     v_max = settings.velocity_clamp * _extent(bounds)
-    velocities = np.clip(velocities, -v_max, v_max)
+    # np.minimum/np.maximum rather than np.clip: the same values, a fifth of the call overhead.
+    velocities = np.minimum(np.maximum(velocities, -v_max), v_max)
     positions = x + velocities  # (4)
     # The world is a hard wall: a waypoint stops at the border and loses that velocity component.
-    clipped = np.clip(positions, bounds[:2], bounds[2:])
+    clipped = np.minimum(np.maximum(positions, bounds[:2]), bounds[2:])
     velocities = np.where(clipped != positions, 0.0, velocities)
     positions = clipped
 
