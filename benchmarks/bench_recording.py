@@ -147,9 +147,9 @@ def warm_up(directory: Path) -> dict:
 
     out["import rerun + pyarrow"] = time.perf_counter() - began
     began = time.perf_counter()
-    from psoviz.record.mcap_sink import _Encoders
+    from psoviz.record.mcap_encode import Encoders
 
-    _Encoders.load()  # mcap, protobuf, foxglove schemas, descriptor pool
+    Encoders.load()  # mcap, protobuf, foxglove schemas, descriptor pool
     out["import mcap + protobuf + foxglove schemas"] = time.perf_counter() - began
     import psoviz
 

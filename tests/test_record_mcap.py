@@ -14,7 +14,7 @@ import pytest
 import psoviz
 from psoviz import interrupts
 from psoviz.errors import RecordingError
-from psoviz.record import mcap_sink
+from psoviz.record import mcap_encode, mcap_sink
 from psoviz.record import schema as S
 from psoviz.record.mcap_read import iter_records, mcap_info, open_mcap, read_metadata, read_run
 from psoviz.record.mcap_sink import McapRecorder
@@ -166,7 +166,7 @@ def test_mcap_info_summarizes_scenario_seed_progress_result_and_channels(recorde
 
 def test_the_hand_encoded_swarm_message_is_what_protobuf_itself_writes(recorded):
     _, states, _ = recorded
-    encoders = mcap_sink._Encoders.load()
+    encoders = mcap_encode.Encoders.load()
     state = states[3]
     message = encoders.ps["Swarm"](
         iteration=state.iteration, particles=state.particles, waypoints=state.positions.shape[1],
@@ -184,7 +184,7 @@ def test_the_hand_assembled_point_cloud_is_what_protobuf_itself_writes(recorded)
     from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
 
     _, states, _ = recorded
-    encoded = mcap_sink._Encoders.load().points(states[7])
+    encoded = mcap_encode.Encoders.load().points(states[7])
     decoded = PointCloud.FromString(encoded)
     assert decoded.timestamp.seconds == 7 and decoded.point_stride == 24
     assert decoded.SerializeToString() == encoded
@@ -203,7 +203,7 @@ def test_a_cells_mode_run_records_its_cell_route_as_the_gbest_path(tmp_path):
 
 
 def test_the_hand_encoded_gbest_scene_update_is_what_protobuf_itself_writes():
-    encoders = mcap_sink._Encoders.load()
+    encoders = mcap_encode.Encoders.load()
     rng = np.random.default_rng(3)
     awkward = np.array([[0.0, -0.0], [1e-300, 5.0], [-3.0, 0.0]])  # zeros are left out, -0.0 is not
     paths = [rng.random((10, 2)) * 10, np.zeros((2, 2)), awkward, rng.random((300, 2))]
@@ -212,17 +212,17 @@ def test_the_hand_encoded_gbest_scene_update_is_what_protobuf_itself_writes():
             for thickness in (0.06, 0.0):
                 update = encoders.fg["SceneUpdate"]()
                 entity = encoders._entity("gbest/path", iteration)
-                entity.lines.append(encoders._line(path, mcap_sink._GBEST_LINE_RGBA, thickness))
+                entity.lines.append(encoders._line(path, mcap_encode._GBEST_LINE_RGBA, thickness))
                 update.entities.append(entity)
                 assert encoders.gbest_scene(iteration, path, thickness) == update.SerializeToString()
 
 
 def test_the_gbest_dots_are_the_generic_dotted_cloud_of_the_gbest_path():
-    encoders = mcap_sink._Encoders.load()
+    encoders = mcap_encode.Encoders.load()
     rng = np.random.default_rng(4)
     for path in (rng.random((10, 2)) * 10, np.array([[0.5, 0.5], [0.5, 0.5]]), rng.random((50, 2)) * 100):
         for extent in (1.0, 10.0, 100.0):
-            generic = encoders._dots_message(7, [(path, mcap_sink._GBEST_RGBA)], extent / 120)
+            generic = encoders._dots_message(7, [(path, mcap_encode._GBEST_RGBA)], extent / 120)
             assert encoders.gbest_points(7, path, extent) == generic
 
 

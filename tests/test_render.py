@@ -34,16 +34,16 @@ from psoviz.render import (
 )
 
 from PIL import Image
-from psoviz.record import rerun_sink
+from psoviz.record import rerun_scene, rerun_sink
 
 ROOT = Path(__file__).resolve().parents[1]
 SIZE = (1600, 900)
-# The recorder's colours (RGB), as rerun_sink draws them.
-OBSTACLE = rerun_sink._OBSTACLE[:3]
-GBEST = rerun_sink._GBEST[:3]
-OPTIMUM = rerun_sink._OPTIMUM[:3]
-START = rerun_sink._START[:3]
-GOAL = rerun_sink._GOAL[:3]
+# The recorder's colours (RGB), as rerun_scene draws them.
+OBSTACLE = rerun_scene.OBSTACLE_RGB[:3]
+GBEST = rerun_scene.GBEST_RGBA[:3]
+OPTIMUM = rerun_scene.OPTIMUM_RGBA[:3]
+START = rerun_scene.START_RGBA[:3]
+GOAL = rerun_scene.GOAL_RGBA[:3]
 TOLERANCE = 12  # per channel: the colours come out exact, antialiased edges aside
 
 

@@ -14,7 +14,7 @@ and documented in docs/recording-format.md. In short:
   file, so the ``mcap`` reader with ``mcap_protobuf``'s decoder reads it with no
   psoviz code. ``/psoviz/swarm`` is encoded by hand (packed doubles straight
   from numpy buffers, byte for byte what Protobuf writes), about 5x faster than
-  filling Protobuf objects.
+  filling Protobuf objects. The encoders are in :mod:`psoviz.record.mcap_encode`.
 * Foxglove messages for viewers: the waypoints as a ``foxglove.PointCloud``,
   the world and the global best's path as ``foxglove.SceneUpdate`` (drawn by
   Foxglove) and again as dotted point clouds (drawn by Rerun, which does not
@@ -29,19 +29,14 @@ and documented in docs/recording-format.md. In short:
 from __future__ import annotations
 
 import contextlib
-import functools
-import json
-import math
 import os
-import struct
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, BinaryIO
-
-import numpy as np
 
 from ..interrupts import HeldInterrupts, signals_deferred
 from ..errors import InputError, RecordingError
 from . import schema as S
+from .mcap_encode import Encoders
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..planner import Result, RunInfo
@@ -52,21 +47,6 @@ __all__ = ["McapRecorder", "COMPRESSIONS", "DEFAULT_COMPRESSION", "CHUNK_SIZE"]
 COMPRESSIONS = ("lz4", "zstd")
 DEFAULT_COMPRESSION = "lz4"  # measured against zstd: benchmarks/bench_recording.py, docs/recording-format.md
 CHUNK_SIZE = 1 << 20  # bytes of uncompressed messages per chunk: what the writer holds in memory
-
-_PROTO_TYPES = {"double": 1, "uint64": 4, "int32": 5, "bool": 8, "string": 9, "uint32": 13}
-_LABEL_OPTIONAL, _LABEL_REPEATED, _TYPE_MESSAGE = 1, 3, 11
-# Waypoint colours, the RGBA bytes read as one little-endian uint32: the particle's current
-# path is collision-free, collides, or it holds the global best.
-_FREE_RGBA = np.frombuffer(bytes([90, 190, 255, 255]), "<u4")[0]
-_COLLIDING_RGBA = np.frombuffer(bytes([214, 39, 40, 255]), "<u4")[0]
-_GBEST_RGBA = np.frombuffer(bytes([255, 200, 0, 255]), "<u4")[0]
-_BORDER_RGBA = np.frombuffer(bytes([150, 150, 150, 255]), "<u4")[0]
-_OBSTACLE_RGBA = np.frombuffer(bytes([190, 80, 60, 255]), "<u4")[0]
-_OPTIMUM_RGBA = np.frombuffer(bytes([60, 200, 90, 255]), "<u4")[0]
-_START_RGBA = np.frombuffer(bytes([255, 255, 255, 255]), "<u4")[0]
-_GOAL_RGBA = np.frombuffer(bytes([255, 255, 255, 255]), "<u4")[0]
-_GBEST_LINE_RGBA = (1.0, 0.85, 0.1, 1.0)  # the global best's LINE_STRIP in the SceneUpdate
-_EVENT_LEVELS = {"stagnation": "WARNING", "interrupted": "WARNING"}  # event prefix -> Log level
 
 
 def _open_output(path: Path) -> BinaryIO:
@@ -96,7 +76,7 @@ class McapRecorder:
         self.record_every = record_every
         self._file: BinaryIO | None = None
         self._writer: Any = None
-        self._enc: _Encoders | None = None
+        self._enc: Encoders | None = None
         self._channels: dict[str, int] = {}
         self._closed = False
         self._last_seen: int | None = None  # last iteration handed to write()
@@ -109,7 +89,7 @@ class McapRecorder:
     # --- the observer protocol ---------------------------------------------------
 
     def open(self, run: RunInfo) -> None:
-        enc = _Encoders.load()
+        enc = Encoders.load()
         from mcap.exceptions import UnsupportedCompressionError
         from mcap.writer import CompressionType, Writer
 
@@ -311,404 +291,3 @@ def _run_metadata(result: Result, swarm_messages: int) -> dict[str, str]:
         "psoviz_version": versions()["psoviz"],
     }
     return dict(sorted(data.items()))
-
-
-# --- encoders --------------------------------------------------------------------
-
-
-@functools.lru_cache(maxsize=4096)  # keys, lengths and iteration numbers repeat
-def _varint(value: int) -> bytes:
-    out = bytearray()
-    while True:
-        low = value & 0x7F
-        value >>= 7
-        if value:
-            out.append(low | 0x80)
-        else:
-            out.append(low)
-            return bytes(out)
-
-
-def _key(field: int, wire_type: int) -> bytes:
-    return _varint(field << 3 | wire_type)
-
-
-_ZERO_DOUBLE = bytes(8)
-
-
-def _double(field: int, value: float) -> bytes:
-    """A proto3 ``double``: absent when its bits are all zero (0.0; -0.0 is written), as Protobuf does."""
-    data = struct.pack("<d", value)
-    return b"" if data == _ZERO_DOUBLE else _key(field, 1) + data
-
-
-def _packed_doubles(field: int, array: np.ndarray) -> tuple[bytes, memoryview]:
-    """A packed ``repeated double``: key, byte length, then the array's own buffer (no copy)."""
-    data = memoryview(np.ascontiguousarray(array, dtype="<f8")).cast("B")
-    return (_key(field, 2) + _varint(data.nbytes), data) if data.nbytes else (b"", data)
-
-
-def _uint(field: int, value: int) -> bytes:
-    return _key(field, 0) + _varint(int(value)) if value else b""
-
-
-def _length_delimited(field: int, data: bytes) -> bytes:
-    return _key(field, 2) + _varint(len(data)) + data
-
-
-class _Encoders:
-    """Message classes and builders; created once per process on first use (lazy heavy imports)."""
-
-    _loaded: "_Encoders | None" = None
-
-    @classmethod
-    def load(cls) -> "_Encoders":
-        if cls._loaded is None:
-            cls._loaded = cls()
-        return cls._loaded
-
-    def __init__(self) -> None:
-        try:
-            import mcap.writer  # noqa: F401
-            from foxglove_schemas_protobuf.Log_pb2 import Log
-            from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
-            from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
-            from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
-            from google.protobuf.timestamp_pb2 import Timestamp
-        except ImportError as exc:
-            raise RecordingError(
-                f"MCAP recording needs the packages mcap, protobuf and foxglove-schemas-protobuf "
-                f"({exc.name} is missing)"
-            ) from None
-        from foxglove_schemas_protobuf import (
-            Color_pb2, CubePrimitive_pb2, LinePrimitive_pb2, PackedElementField_pb2, Point3_pb2,
-            SceneEntity_pb2, SpherePrimitive_pb2,
-        )
-
-        self.fg = {
-            "Color": Color_pb2.Color, "CubePrimitive": CubePrimitive_pb2.CubePrimitive,
-            "LinePrimitive": LinePrimitive_pb2.LinePrimitive, "Point3": Point3_pb2.Point3,
-            "SceneEntity": SceneEntity_pb2.SceneEntity, "SpherePrimitive": SpherePrimitive_pb2.SpherePrimitive,
-            "PackedElementField": PackedElementField_pb2.PackedElementField,
-            "Log": Log, "PointCloud": PointCloud, "SceneUpdate": SceneUpdate, "Timestamp": Timestamp,
-        }
-        proto = psoviz_file_descriptor(descriptor_pb2)
-        pool = descriptor_pool.DescriptorPool()
-        pool.Add(proto)
-        self.ps = {
-            name: message_factory.GetMessageClass(pool.FindMessageTypeByName(f"{S.PROTO_PACKAGE}.{name}"))
-            for name in S.PROTO_MESSAGES
-        }
-        psoviz_set = descriptor_pb2.FileDescriptorSet()
-        psoviz_set.file.append(proto)
-        self._schemas = {f"{S.PROTO_PACKAGE}.{name}": psoviz_set.SerializeToString() for name in S.PROTO_MESSAGES}
-        for cls in (Log, PointCloud, SceneUpdate):
-            self._schemas[cls.DESCRIPTOR.full_name] = _file_descriptor_set(cls, descriptor_pb2).SerializeToString()
-        self._metric_names = [f[0] for f in S.PROTO_MESSAGES["Metrics"] if f[0] not in ("iteration", "other")]
-        # Waypoints for viewers: float32 (what viewers draw; the exact float64 positions are in
-        # /psoviz/swarm), z = 0 (Rerun needs a z field), colour as four UINT8 fields (the layout both
-        # Foxglove and Rerun turn into point colours), and the cost and particle index to colour by.
-        float32, uint32, uint8 = 7, 5, 1  # foxglove.PackedElementField.NumericType
-        fields = [
-            ("x", 0, float32), ("y", 4, float32), ("z", 8, float32), ("cost", 12, float32),
-            ("particle", 16, uint32), ("red", 20, uint8), ("green", 21, uint8), ("blue", 22, uint8), ("alpha", 23, uint8),
-        ]
-        constant = PointCloud(frame_id=S.SCENE_FRAME, point_stride=24)
-        constant.pose.orientation.w = 1.0
-        constant.fields.extend(self.fg["PackedElementField"](name=n, offset=o, type=t) for n, o, t in fields)
-        self._cloud_constant = constant.SerializeToString()
-        # The parts of the gbest SceneUpdate that never change (see gbest_scene).
-        self._gbest_line_pose = _length_delimited(2, _length_delimited(2, _double(4, 1.0)))  # orientation w = 1
-        rgba = b"".join(_double(field, c) for field, c in enumerate(_GBEST_LINE_RGBA, 1))  # Color r, g, b, a
-        self._gbest_line_color = _length_delimited(6, rgba)
-        self._gbest_entity_ids = _length_delimited(2, S.SCENE_FRAME.encode()) + _length_delimited(3, b"gbest/path")
-
-    def schema_data(self, type_name: str) -> bytes:
-        return self._schemas[type_name]
-
-    # psoviz messages
-
-    def run(self, run: RunInfo, record_every: int) -> bytes:
-        s = run.scenario
-        from ..cost import CostTerms
-
-        message = self.ps["Run"](
-            format_version=S.MCAP_FORMAT_VERSION,
-            scenario_name=s.name,
-            scenario_json=json.dumps(s.to_dict(), sort_keys=True),
-            seed=run.seed,
-            psoviz_version=run.versions.get("psoviz", ""),
-            numpy_version=run.versions.get("numpy", ""),
-            python_version=run.versions.get("python", ""),
-            mode=s.pso.mode,
-            particles=s.pso.particles,
-            waypoints=s.pso.waypoints,
-            iteration_limit=s.pso.iterations,
-            record_every=record_every,
-            width=s.width,
-            height=s.height,
-            start=list(s.start),
-            goal=list(s.goal),
-            clearance=s.clearance,
-            obstacles=s.obstacle_bounds(inflated=False).ravel().tolist(),
-            optimum_path=np.asarray(run.optimum.path, float).ravel().tolist(),
-            optimum_length=float(run.optimum.length),
-            optimum_method=str(run.optimum.method),
-            cost_terms=list(CostTerms.names()),
-        )
-        return message.SerializeToString()
-
-    def swarm(self, state: SwarmState) -> bytes:
-        """psoviz.Swarm, encoded by hand: the same bytes Protobuf writes, without copying into objects."""
-        return b"".join(self.swarm_parts(state))
-
-    def swarm_parts(self, state: SwarmState) -> list[Any]:
-        """:meth:`swarm` as the buffers to write one after the other (the arrays are not copied)."""
-        n, k = state.positions.shape[:2]
-        parts: list[Any] = [_uint(1, state.iteration) + _uint(2, n) + _uint(3, k)]
-        for field, array in ((4, state.positions), (5, state.velocities), (6, state.costs)):
-            parts.extend(_packed_doubles(field, array))
-        for name, values in state.terms.as_dict().items():
-            term = b"".join((_length_delimited(1, name.encode("utf-8")), *_packed_doubles(2, values)))
-            parts.append(_length_delimited(7, term))
-        for field, array in ((8, state.pbest_positions), (9, state.pbest_costs), (10, state.pbest_lengths)):
-            parts.extend(_packed_doubles(field, array))
-        return parts
-
-    def gbest(self, state: SwarmState, path: np.ndarray) -> bytes:
-        tau = state.gbest_index
-        return self.ps["GlobalBest"](
-            iteration=state.iteration, index=tau,
-            position=state.gbest_position.ravel().tolist(),
-            cost=state.gbest_cost, length=state.gbest_length, rho=float(state.rho),
-            path=np.asarray(path, float).ravel().tolist(),
-            # cost = length + collision + bounds, so the two are equal exactly when both penalties are 0
-            collision_free=bool(state.pbest_costs[tau] == state.pbest_lengths[tau]),
-            inertia=float(state.inertia), successes=state.successes, failures=state.failures, stall=state.stall,
-        ).SerializeToString()
-
-    def metrics(self, state: SwarmState) -> bytes:
-        values = state.metrics
-        message = self.ps["Metrics"](iteration=state.iteration, **{k: float(values[k]) for k in self._metric_names if k in values})
-        for name in sorted(set(values) - set(self._metric_names)):
-            message.other.add(name=name, value=float(values[name]))
-        return message.SerializeToString()
-
-    def summary(self, result: Result, swarm_messages: int) -> bytes:
-        first = result.first_feasible_iteration
-        return self.ps["Summary"](
-            iteration=result.final_state.iteration,
-            complete=not result.interrupted,
-            stop_reason=result.stop_reason,
-            cost=float(result.cost),
-            path=np.asarray(result.path, float).ravel().tolist(),
-            path_length=float(result.path_length),
-            collision_free=bool(result.collision_free),
-            collision_length=float(result.collision_length),
-            out_of_bounds_length=float(result.out_of_bounds_length),
-            smoothness=float(result.smoothness),
-            clearance=float(result.clearance),
-            optimal_length=float(result.optimal_length),
-            gap_percent=float(result.gap_percent),
-            first_feasible_iteration=-1 if first is None else int(first),
-            swarm_messages=swarm_messages,
-        ).SerializeToString()
-
-    # Foxglove messages
-
-    def _time(self, message: Any, iteration: int) -> None:
-        seconds, nanos = divmod(iteration * S.MCAP_NS_PER_ITERATION, 1_000_000_000)
-        message.timestamp.seconds = seconds
-        message.timestamp.nanos = nanos
-
-    def log(self, iteration: int, text: str) -> bytes:
-        Log = self.fg["Log"]
-        level = next((lvl for prefix, lvl in _EVENT_LEVELS.items() if prefix in text.split(":")[0]), "INFO")
-        message = Log(level=getattr(Log, level), message=text, name="psoviz")
-        self._time(message, iteration)
-        return message.SerializeToString()
-
-    def points(self, state: SwarmState) -> bytes:
-        return b"".join(self.points_parts(state))
-
-    def points_parts(self, state: SwarmState) -> list[Any]:
-        """The waypoints as a foxglove.PointCloud, as buffers to write one after the other."""
-        n, k = state.positions.shape[:2]
-        words = np.empty((n, k, 6), dtype="<u4")  # one 24-byte point per waypoint, broadcast per particle
-        floats = words.view("<f4")
-        floats[..., :2] = state.positions
-        floats[..., 2] = 0.0
-        floats[..., 3] = state.costs[:, None]
-        words[..., 4] = np.arange(n, dtype="<u4")[:, None]
-        colours = np.where(state.terms.collision_free, _FREE_RGBA, _COLLIDING_RGBA)
-        colours[state.gbest_index] = _GBEST_RGBA
-        words[..., 5] = colours[:, None]
-        return self._cloud_parts(state.iteration, words)
-
-    def _cloud_message(self, iteration: int, words: np.ndarray) -> bytes:
-        return b"".join(self._cloud_parts(iteration, words))
-
-    def _cloud_parts(self, iteration: int, words: np.ndarray) -> list[Any]:
-        """A foxglove.PointCloud from rows of six 4-byte words laid out as the point fields.
-
-        Encoded as Protobuf orders the fields: the timestamp (1), the fields that never change
-        (2-5, serialized once), then ``data`` (6) straight from the array's buffer (``words``
-        belongs to the message: nobody else writes it).
-        """
-        seconds, nanos = divmod(iteration * S.MCAP_NS_PER_ITERATION, 1_000_000_000)
-        stamp = _length_delimited(1, _uint(1, seconds) + _uint(2, nanos))  # google.protobuf.Timestamp
-        head = stamp + self._cloud_constant
-        data = memoryview(np.ascontiguousarray(words)).cast("B")
-        return [head, _key(6, 2) + _varint(data.nbytes), data] if data.nbytes else [head]
-
-    def _dots_message(self, iteration: int, lines: list[tuple[np.ndarray, Any]], step: float) -> bytes:
-        """Polylines drawn as dots ``step`` apart, one colour each, as a foxglove.PointCloud."""
-        dots = [(_dotted(corners, step), rgba) for corners, rgba in lines]
-        words = np.zeros((sum(len(d) for d, _ in dots), 6), dtype="<u4")
-        floats = words.view("<f4")
-        floats[:, :2] = np.concatenate([d for d, _ in dots])
-        floats[:, 3] = np.nan  # no cost; particle 0
-        words[:, 5] = np.concatenate([np.full(len(d), rgba, dtype="<u4") for d, rgba in dots])
-        return self._cloud_message(iteration, words)
-
-    def world_points(self, run: RunInfo) -> bytes:
-        """The world for viewers that do not draw SceneUpdate (Rerun): border, obstacle outlines
-        and the optimal path as dotted lines, start and goal as small crosses. Once, at t=0."""
-        s = run.scenario
-        step = max(s.width, s.height) / 250
-        lines = [(_box(0.0, 0.0, s.width, s.height), _BORDER_RGBA)]
-        lines += [(_box(*rect), _OBSTACLE_RGBA) for rect in s.obstacle_bounds(inflated=False)]
-        if len(run.optimum.path) and math.isfinite(run.optimum.length):
-            lines.append((np.asarray(run.optimum.path, float), _OPTIMUM_RGBA))
-        arm = step * 4
-        for (x, y), rgba in ((s.start, _START_RGBA), (s.goal, _GOAL_RGBA)):
-            lines += [(np.array([[x - arm, y], [x + arm, y]]), rgba), (np.array([[x, y - arm], [x, y + arm]]), rgba)]
-        return self._dots_message(0, lines, step)
-
-    def gbest_points(self, iteration: int, path: np.ndarray, extent: float) -> bytes:
-        """The global best's path as dots (for Rerun), whenever it changes: what
-        ``_dots_message(iteration, [(path, _GBEST_RGBA)], extent / 120)`` writes, in fewer steps."""
-        corners = np.asarray(path, float)
-        legs = np.diff(corners, axis=0)
-        along = np.empty(len(corners))
-        along[0] = 0.0
-        np.cumsum(np.hypot(legs[:, 0], legs[:, 1]), out=along[1:])
-        at = np.linspace(0.0, along[-1], max(int(np.ceil(along[-1] / (extent / 120))), 1) + 1)
-        words = np.empty((len(at), 6), dtype="<u4")
-        floats = words.view("<f4")
-        floats[:, 0] = np.interp(at, along, corners[:, 0])
-        floats[:, 1] = np.interp(at, along, corners[:, 1])
-        floats[:, 2] = 0.0
-        floats[:, 3] = np.nan  # no cost; particle 0
-        words[:, 4] = 0
-        words[:, 5] = _GBEST_RGBA
-        return self._cloud_message(iteration, words)
-
-    def _entity(self, entity_id: str, iteration: int) -> Any:
-        entity = self.fg["SceneEntity"](frame_id=S.SCENE_FRAME, id=entity_id)
-        self._time(entity, iteration)
-        return entity
-
-    def _line(self, points: np.ndarray, rgba: tuple[float, float, float, float], thickness: float, loop: bool = False) -> Any:
-        fg = self.fg
-        line = fg["LinePrimitive"](type=fg["LinePrimitive"].LINE_LOOP if loop else fg["LinePrimitive"].LINE_STRIP, thickness=thickness, color=fg["Color"](r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3]))
-        line.pose.orientation.w = 1.0
-        line.points.extend(fg["Point3"](x=float(x), y=float(y), z=0.0) for x, y in np.asarray(points, float))
-        return line
-
-    def world(self, run: RunInfo) -> bytes:
-        """The static scene: border, obstacles (and their inflation), start, goal, optimal path."""
-        fg, s = self.fg, run.scenario
-        extent = max(s.width, s.height)
-        thin = extent * 0.004
-        update = fg["SceneUpdate"]()
-        border = self._entity("world/border", 0)
-        border.lines.append(self._line(np.array([[0, 0], [s.width, 0], [s.width, s.height], [0, s.height]], float), (0.6, 0.6, 0.6, 1.0), thin, loop=True))
-        update.entities.append(border)
-        slab = extent * 0.02
-        for entity_id, rects, rgba in (
-            ("world/obstacles", s.obstacle_bounds(inflated=False), (0.75, 0.2, 0.2, 0.8)),
-            ("world/clearance", s.obstacle_bounds(inflated=True) if s.clearance else np.zeros((0, 4)), (0.9, 0.5, 0.5, 0.25)),
-        ):
-            if not len(rects):
-                continue
-            entity = self._entity(entity_id, 0)
-            for xmin, ymin, xmax, ymax in rects:
-                cube = fg["CubePrimitive"](color=fg["Color"](r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3]))
-                cube.pose.position.x, cube.pose.position.y, cube.pose.position.z = (xmin + xmax) / 2, (ymin + ymax) / 2, -slab / 2
-                cube.pose.orientation.w = 1.0
-                cube.size.x, cube.size.y, cube.size.z = xmax - xmin, ymax - ymin, slab
-                entity.cubes.append(cube)
-            update.entities.append(entity)
-        for entity_id, point, rgba in (("world/start", s.start, (0.2, 0.7, 0.2, 1.0)), ("world/goal", s.goal, (0.9, 0.6, 0.1, 1.0))):
-            entity = self._entity(entity_id, 0)
-            sphere = fg["SpherePrimitive"](color=fg["Color"](r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3]))
-            sphere.pose.position.x, sphere.pose.position.y = point
-            sphere.pose.orientation.w = 1.0
-            sphere.size.x = sphere.size.y = sphere.size.z = extent * 0.03
-            entity.spheres.append(sphere)
-            update.entities.append(entity)
-        if len(run.optimum.path) and math.isfinite(run.optimum.length):
-            entity = self._entity("world/optimum", 0)
-            entity.lines.append(self._line(run.optimum.path, (0.24, 0.78, 0.35, 0.9), thin * 1.5))
-            update.entities.append(entity)
-        return update.SerializeToString()
-
-    def gbest_scene(self, iteration: int, path: np.ndarray, thickness: float) -> bytes:
-        """foxglove.SceneUpdate with the entity ``gbest/path``, encoded by hand (written whenever
-        the global best changes): the bytes Protobuf writes for :meth:`_line` in :meth:`_entity`."""
-        seconds, nanos = divmod(iteration * S.MCAP_NS_PER_ITERATION, 1_000_000_000)
-        points = b"".join(
-            _length_delimited(5, _double(1, x) + _double(2, y)) for x, y in np.asarray(path, float).tolist()
-        )
-        line = self._gbest_line_pose + _double(3, thickness) + points + self._gbest_line_color  # LINE_STRIP (0): no type
-        entity = (
-            _length_delimited(1, _uint(1, seconds) + _uint(2, nanos))  # google.protobuf.Timestamp
-            + self._gbest_entity_ids + _length_delimited(11, line)
-        )
-        return _length_delimited(2, entity)
-
-
-def _box(xmin: float, ymin: float, xmax: float, ymax: float) -> np.ndarray:
-    return np.array([[xmin, ymin], [xmax, ymin], [xmax, ymax], [xmin, ymax], [xmin, ymin]], float)
-
-
-def _dotted(corners: np.ndarray, step: float) -> np.ndarray:
-    """Points evenly spread along a polyline, about ``step`` apart, both ends included."""
-    legs = np.hypot(*np.diff(corners, axis=0).T)
-    along = np.concatenate([[0.0], np.cumsum(legs)])
-    at = np.linspace(0.0, along[-1], max(int(np.ceil(along[-1] / step)), 1) + 1)
-    return np.stack([np.interp(at, along, corners[:, 0]), np.interp(at, along, corners[:, 1])], axis=1)
-
-
-def psoviz_file_descriptor(descriptor_pb2: Any) -> Any:
-    """The FileDescriptorProto of psoviz's messages, from :data:`~psoviz.record.schema.PROTO_MESSAGES`."""
-    proto = descriptor_pb2.FileDescriptorProto(name=S.PROTO_FILE, package=S.PROTO_PACKAGE, syntax="proto3")
-    for name, fields in S.PROTO_MESSAGES.items():
-        message = proto.message_type.add(name=name)
-        for field_name, number, kind in fields:
-            repeated = kind.startswith("repeated ")
-            base = kind.split()[-1]
-            field = message.field.add(name=field_name, number=number, label=_LABEL_REPEATED if repeated else _LABEL_OPTIONAL)
-            if base in _PROTO_TYPES:
-                field.type = _PROTO_TYPES[base]
-            else:
-                field.type = _TYPE_MESSAGE
-                field.type_name = f".{S.PROTO_PACKAGE}.{base}"
-    return proto
-
-
-def _file_descriptor_set(message_class: Any, descriptor_pb2: Any) -> Any:
-    """A message's .proto file and its dependencies, dependencies first (as Foxglove expects)."""
-    result = descriptor_pb2.FileDescriptorSet()
-    seen: set[str] = set()
-
-    def add(file: Any) -> None:
-        for dependency in file.dependencies:
-            if dependency.name not in seen:
-                seen.add(dependency.name)
-                add(dependency)
-        file.CopyToProto(result.file.add())
-
-    add(message_class.DESCRIPTOR.file)
-    return result

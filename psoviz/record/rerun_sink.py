@@ -20,9 +20,7 @@ from __future__ import annotations
 
 import json
 import os
-import struct
 import uuid
-import zlib
 from functools import lru_cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -31,6 +29,7 @@ import numpy as np
 
 from ..errors import InputError, RecordingError
 from . import schema
+from .rerun_scene import default_blueprint, log_static
 
 if TYPE_CHECKING:  # rerun is imported lazily: `import psoviz` stays light
     from ..planner import Result, RunInfo
@@ -47,25 +46,6 @@ DEFAULT_BLOCK = 64  # recorded swarm iterations buffered before one send_columns
 SERIES_BLOCKS = 4
 SWARM_BLOCK_BYTES = 32 << 20  # ... and a swarm block holds at most about this much: fewer iterations for huge swarms
 _NAMESPACE = uuid.UUID("6f1c2a52-5d1e-4d8e-9a34-2f5b8c0e7a11")  # recording ids of psoviz runs
-
-# Colours (RGBA).
-_FREE = (250, 250, 247)
-_OBSTACLE = (90, 90, 96)
-_INFLATED = (196, 196, 204)
-_GRID = (215, 215, 215, 255)
-_BORDER = (40, 40, 40, 255)
-_START = (30, 150, 60, 255)
-_GOAL = (200, 40, 140, 255)
-_OPTIMUM = (20, 110, 230, 255)
-_GBEST = (240, 80, 0, 255)
-_PBEST = (120, 120, 120, 90)
-_BLOCK3D = (130, 120, 110, 255)
-_SERIES = {  # time-series colours, distinct within each plot of the default blueprint
-    "gbest_cost": _GBEST, "gbest_length": (60, 190, 90, 255),
-    "mean_cost": (240, 160, 40, 255), "median_cost": (170, 90, 220, 255),
-    "diversity": (40, 190, 200, 255), "mean_speed": (230, 210, 60, 255), "rho": (220, 70, 150, 255),
-    "feasible_fraction": (60, 190, 90, 255), "inertia": (160, 160, 160, 255),
-}
 
 
 def recording_id(scenario: Any, seed: int) -> str:
@@ -86,19 +66,6 @@ def cost_height(costs: np.ndarray, reference_length: float, extent: float) -> np
     return np.minimum(extent / 20.0 * np.log1p(100.0 * excess), extent / 2.0)
 
 
-def _particle_colors(n: int) -> np.ndarray:
-    """Distinct, muted colours (n, 4) uint8: golden-ratio hues, HSV to RGB."""
-    hue = (np.arange(n) * 0.618033988749895) % 1.0
-    saturation, value = 0.55, 0.85
-    channel = lambda shift: value - value * saturation * np.clip(  # noqa: E731
-        np.minimum((shift + hue * 6) % 6, 4 - (shift + hue * 6) % 6), 0, 1
-    )
-    out = np.empty((n, 4), dtype=np.uint8)
-    out[:, 0], out[:, 1], out[:, 2] = (np.round(channel(k) * 255) for k in (5.0, 3.0, 1.0))
-    out[:, 3] = 150
-    return out
-
-
 def _event_level(text: str) -> str:
     """The TextLog level of a planner event."""
     if text.startswith("stagnation"):
@@ -106,71 +73,6 @@ def _event_level(text: str) -> str:
     if text.startswith("perturbation"):
         return "DEBUG"
     return "INFO"
-
-
-def _grid_step(extent: float) -> float:
-    """Grid spacing: one cell for small worlds, a round number giving <= ~50 lines otherwise."""
-    if extent <= 50:
-        return 1.0
-    raw = extent / 50
-    magnitude = 10 ** np.floor(np.log10(raw))
-    return float(next(m * magnitude for m in (1, 2, 5, 10) if m * magnitude >= raw))
-
-
-def _segments(width: float, height: float, step: float, z: float | None = None) -> np.ndarray:
-    """Grid lines (L, 2, 2|3) over [0, width] x [0, height]."""
-    xs = np.arange(step, width - 1e-9, step)
-    ys = np.arange(step, height - 1e-9, step)
-    lines = [((x, 0.0), (x, height)) for x in xs] + [((0.0, y), (width, y)) for y in ys]
-    out = np.array(lines, dtype=np.float32).reshape(-1, 2, 2)
-    if z is not None:
-        out = np.concatenate([out, np.full(out.shape[:2] + (1,), z, np.float32)], axis=-1)
-    return out
-
-
-def _blocks(rects: np.ndarray, height: float) -> dict[str, np.ndarray]:
-    """Boxes3D centres and half sizes of rectangles (M, 4) standing on z = 0."""
-    z = np.full(len(rects), height / 2)
-    return {
-        "centers": np.column_stack([(rects[:, :2] + rects[:, 2:]) / 2, z]),
-        "half_sizes": np.column_stack([(rects[:, 2:] - rects[:, :2]) / 2, z]),
-    }
-
-
-def _rectangle(width: float, height: float) -> np.ndarray:
-    return np.array([[0, 0], [width, 0], [width, height], [0, height], [0, 0]], dtype=np.float32)
-
-
-def _occupancy(scenario: Any) -> tuple[np.ndarray, float]:
-    """An RGB image of the map (free, inflated footprint, obstacles) and its pixels per unit."""
-    extent = max(scenario.width, scenario.height)
-    # ~512 pixels across: whole pixels per unit up to 512 cells, so unit obstacles have exact edges
-    resolution = float(np.floor(512.0 / extent)) if extent <= 512 else 512.0 / extent
-    w_px, h_px = int(np.ceil(scenario.width * resolution)), int(np.ceil(scenario.height * resolution))
-    x = (np.arange(w_px) + 0.5) / resolution
-    y = (np.arange(h_px) + 0.5) / resolution
-    image = np.empty((h_px, w_px, 3), dtype=np.uint8)
-    image[:] = _FREE
-    layers = ((scenario.obstacle_bounds(inflated=True), _INFLATED), (scenario.obstacle_bounds(inflated=False), _OBSTACLE))
-    for rects, colour in layers:
-        for x0, y0, x1, y1 in rects:  # pixel centres in [x0, x1] x [y0, y1]: x and y are sorted
-            cols = slice(np.searchsorted(x, x0, "left"), np.searchsorted(x, x1, "right"))
-            rows = slice(np.searchsorted(y, y0, "left"), np.searchsorted(y, y1, "right"))
-            image[rows, cols] = colour
-    return image, resolution  # row r covers y in [r, r + 1) / resolution: the flip puts it upright
-
-
-def _png(image: np.ndarray) -> bytes:
-    """An RGB uint8 image (h, w, 3) as PNG bytes (the map is mostly flat colour: a few KB)."""
-    height, width = image.shape[:2]
-    rows = np.concatenate([np.zeros((height, 1), np.uint8), image.reshape(height, -1)], axis=1)
-
-    def chunk(kind: bytes, data: bytes) -> bytes:
-        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
-
-    header = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)  # 8-bit RGB
-    pixels = zlib.compress(rows.tobytes(), 1)  # fastest: the map is mostly flat colour (a few KB anyway)
-    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", pixels) + chunk(b"IEND", b"")
 
 
 @lru_cache(maxsize=None)
@@ -195,71 +97,6 @@ def _strips(points: np.ndarray) -> Any:
     flat = pa.array(np.ascontiguousarray(points, dtype=np.float32).reshape(-1))
     inner = pa.FixedSizeListArray.from_arrays(flat, type=strip_type.value_type)
     return pa.ListArray.from_arrays(pa.array(np.arange(0, (count + 1) * p, p, dtype=np.int32)), inner, type=strip_type)
-
-
-def default_blueprint(scenario: Any, optimal_length: float | None = None) -> Any:
-    """The layout a recording opens with: 2D map | 3D scene over metrics, events and the run.
-
-    With ``optimal_length`` the path-cost plot opens zoomed on [0.98, 1.3] x the optimum
-    (a colliding global best costs 1000 more and would flatten everything else).
-    """
-    import rerun.blueprint as rrb
-
-    w, h = scenario.width, scenario.height
-    extent = max(w, h)
-    margin = 0.04 * extent
-    series = {
-        "Path cost": ("gbest_cost", "gbest_length", "optimal_length"),
-        "Swarm cost": ("mean_cost", "median_cost"),
-        "Search": ("diversity", "mean_speed", "rho"),
-        "Feasible fraction / inertia": ("feasible_fraction", "inertia"),
-    }
-    zoom = None
-    if optimal_length is not None and np.isfinite(optimal_length) and optimal_length > 0:
-        zoom = rrb.ScalarAxis(range=(0.98 * optimal_length, 1.3 * optimal_length))
-    plots = [
-        rrb.TimeSeriesView(
-            name=title, origin=f"/{schema.METRICS}",
-            contents=[f"/{schema.metric_path(name)}" for name in names],
-            plot_legend=rrb.PlotLegend(visible=True),
-            axis_y=zoom if title == "Path cost" else None,
-        )
-        for title, names in series.items()
-    ]
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Spatial2DView(
-                name="Swarm (2D)",
-                origin="/",
-                contents=[f"/{schema.WORLD_2D}/**", f"- /{schema.SWARM_PBEST}", f"- /{schema.SWARM_VELOCITIES}"],
-                visual_bounds=rrb.VisualBounds2D(x_range=[-margin, w + margin], y_range=[-margin, h + margin]),
-            ),
-            rrb.Vertical(
-                rrb.Spatial3DView(
-                    name="Cost landscape (3D)",
-                    origin=f"/{schema.WORLD_3D}",
-                    eye_controls=rrb.EyeControls3D(
-                        position=[w * 0.5 - 0.3 * extent, -0.55 * extent, 0.7 * extent],
-                        look_target=[w * 0.5, h * 0.5, 0.1 * extent],
-                        eye_up=[0.0, 0.0, 1.0],
-                    ),
-                    line_grid=rrb.LineGrid3D(visible=False),
-                ),
-                rrb.Tabs(
-                    rrb.Grid(*plots, grid_columns=2, name="Metrics"),
-                    rrb.TextLogView(name="Events", origin=f"/{schema.EVENTS}"),
-                    rrb.TextDocumentView(name="Run", origin=f"/{schema.RUN}"),
-                    active_tab=0,
-                ),
-                row_shares=[1, 1],
-            ),
-            column_shares=[1, 1],
-        ),
-        rrb.BlueprintPanel(state="collapsed"),
-        rrb.SelectionPanel(state="collapsed"),
-        rrb.TimePanel(state="collapsed", timeline=schema.TIMELINE),
-        collapse_panels=False,
-    )
 
 
 class _SeriesBlock:
@@ -371,7 +208,7 @@ class RerunRecorder:
             rec.set_sinks(*sinks, default_blueprint=default_blueprint(scenario, run.optimum.length))
             self._rec = rec
             rec.send_recording_name(f"{scenario.name} seed {run.seed}")
-            self._log_static(run)
+            log_static(rec, run)
             self._log_status(schema.STATUS_INCOMPLETE, None)
             rec.flush()  # static data goes through the batcher: on disk now, in case the process dies
         except Exception as exc:
@@ -464,88 +301,7 @@ class RerunRecorder:
             except FileNotFoundError:
                 pass
 
-    # --- static scene --------------------------------------------------------------
-
-    def _log_static(self, run: RunInfo) -> None:
-        import rerun as rr
-        import yaml
-
-        rec, s = self._rec, run.scenario
-        w, h = s.width, s.height
-        extent = max(w, h)
-        n = s.pso.particles
-        log = lambda path, *parts: rec.log(path, *parts, static=True)  # noqa: E731
-
-        colors = _particle_colors(n)
-        context = rr.AnnotationContext(
-            [rr.AnnotationInfo(id=i, label=f"particle {i}", color=colors[i].tolist()) for i in range(n)]
-        )
-        # 2D: y up (the viewer's 2D convention is y down), particle identities.
-        log(schema.WORLD_2D, rr.Transform3D(translation=[0.0, h, 0.0], scale=[1.0, -1.0, 1.0]), context)
-        image, resolution = _occupancy(s)
-        log(schema.MAP_IMAGE, rr.Transform3D(scale=[1.0 / resolution, 1.0 / resolution, 1.0]),
-            rr.EncodedImage(contents=_png(image), media_type="image/png", draw_order=-20.0))
-        grid = _segments(w, h, _grid_step(extent))
-        if len(grid):
-            log(schema.MAP_GRID, rr.LineStrips2D(grid, radii=-0.5, colors=_GRID, draw_order=-10.0))
-        log(schema.MAP_BORDER, rr.LineStrips2D([_rectangle(w, h)], radii=-1.5, colors=_BORDER, draw_order=-5.0))
-        raw = s.obstacle_bounds(inflated=False)
-        if len(raw):
-            labels = [f"obstacle {i}" for i in range(len(raw))]
-            log(schema.MAP_OBSTACLES, rr.Boxes2D(
-                mins=raw[:, :2], sizes=raw[:, 2:] - raw[:, :2], labels=labels, show_labels=False,
-                colors=_OBSTACLE + (255,), radii=-1.0, draw_order=-4.0))
-            if s.clearance > 0:
-                inflated = s.obstacle_bounds(inflated=True)
-                log(schema.MAP_INFLATED, rr.Boxes2D(
-                    mins=inflated[:, :2], sizes=inflated[:, 2:] - inflated[:, :2],
-                    colors=(150, 150, 160, 255), radii=-0.5, draw_order=-4.5))
-        log(schema.MAP_START, rr.Points2D([s.start], labels="start", radii=-6.0, colors=_START, draw_order=30.0))
-        log(schema.MAP_GOAL, rr.Points2D([s.goal], labels="goal", radii=-6.0, colors=_GOAL, draw_order=30.0))
-        optimum = run.optimum
-        if optimum.reachable:
-            log(schema.MAP_OPTIMUM, rr.LineStrips2D(
-                [optimum.path.astype(np.float32)], radii=-1.2, colors=_OPTIMUM, draw_order=25.0,
-                labels=f"optimum {optimum.length:.4g} ({optimum.method})", show_labels=False))
-        # Per-iteration entities: constant styling once.
-        log(schema.SWARM_PATHS, rr.LineStrips2D.from_fields(
-            radii=-0.6, draw_order=5.0, class_ids=np.arange(n, dtype=np.uint16)))
-        log(schema.SWARM_WAYPOINTS, rr.Points2D.from_fields(
-            radii=-1.6, draw_order=6.0, class_ids=np.repeat(np.arange(n, dtype=np.uint16), s.pso.waypoints)))
-        log(schema.SWARM_VELOCITIES, rr.Arrows2D.from_fields(
-            radii=-0.5, draw_order=4.0, class_ids=np.repeat(np.arange(n, dtype=np.uint16), s.pso.waypoints)))
-        log(schema.SWARM_PBEST, rr.LineStrips2D.from_fields(radii=-0.5, colors=_PBEST, draw_order=3.0))
-        log(schema.GBEST_PATH, rr.LineStrips2D.from_fields(
-            radii=-3.0, colors=_GBEST, draw_order=20.0, labels="gbest", show_labels=False))
-
-        # 3D: z up, obstacles as blocks on the floor.
-        log(schema.WORLD_3D, rr.ViewCoordinates.RIGHT_HAND_Z_UP, context)
-        border = np.column_stack([_rectangle(w, h), np.zeros(5, np.float32)])
-        log(schema.SCENE_FLOOR, rr.LineStrips3D([border, *_segments(w, h, _grid_step(extent), z=0.0)],
-                                                radii=-0.5, colors=_GRID))
-        height = 0.1 * min(w, h)
-        if len(raw):
-            log(schema.SCENE_OBSTACLES, rr.Boxes3D(**_blocks(raw, height), fill_mode="solid",
-                                                   colors=_BLOCK3D, labels=labels, show_labels=False))
-            if s.clearance > 0:
-                log(schema.SCENE_INFLATED, rr.Boxes3D(**_blocks(s.obstacle_bounds(inflated=True), height),
-                                                      colors=(150, 150, 160, 255), radii=-0.5))
-        log(schema.SCENE_START, rr.Points3D([[*s.start, 0.0]], labels="start", radii=-6.0, colors=_START))
-        log(schema.SCENE_GOAL, rr.Points3D([[*s.goal, 0.0]], labels="goal", radii=-6.0, colors=_GOAL))
-        if optimum.reachable:
-            path3 = np.column_stack([optimum.path, np.zeros(len(optimum.path))]).astype(np.float32)
-            log(schema.SCENE_OPTIMUM, rr.LineStrips3D([path3 + [0, 0, 0.002 * extent]], radii=-1.2, colors=_OPTIMUM))
-        log(schema.SCENE_GBEST, rr.LineStrips3D.from_fields(radii=-3.0, colors=_GBEST))
-        log(schema.SCENE_SWARM, rr.LineStrips3D.from_fields(radii=-0.6, class_ids=np.arange(n, dtype=np.uint16)))
-
-        # Time series styling, the scenario document.
-        for name in schema.METRIC_NAMES:
-            log(schema.metric_path(name), rr.SeriesLines(names=name.replace("_", " "), colors=_SERIES.get(name)))
-        if optimum.reachable:
-            log(schema.OPTIMAL_LENGTH_SERIES, rr.SeriesLines(names="optimal length", colors=_OPTIMUM))
-        dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml when present: the same text, faster
-        text = yaml.dump(s.to_dict(), Dumper=dumper, sort_keys=False, default_flow_style=None, allow_unicode=True)
-        log(schema.RUN_SCENARIO, rr.TextDocument(text, media_type=rr.MediaType.TEXT))
+    # --- run status --------------------------------------------------------------
 
     def _log_status(self, status: str, result: Result | None) -> None:
         import rerun as rr

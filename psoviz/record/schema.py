@@ -65,7 +65,7 @@ def metric_path(name: str) -> str:
 
 
 # --- MCAP ----------------------------------------------------------------------
-# Plain data only: psoviz/record/mcap_sink.py builds the Protobuf descriptors from it at run
+# Plain data only: psoviz/record/mcap_encode.py builds the Protobuf descriptors from it at run
 # time (no protoc, no generated code) and embeds them in every file.
 MCAP_PROFILE = "psoviz"  # Header.profile; readers refuse an MCAP without it
 MCAP_LIBRARY = "psoviz"  # Header.library: pinned, no package versions, so bytes are reproducible

@@ -1,4 +1,4 @@
-"""Pictures of a recording from the real Rerun viewer, headless, on any machine with Vulkan.
+"""The headless Rerun viewer process: start it, feed it a recording, take screenshots.
 
 The one module that drives the viewer (STYLE.md, point 12). Each view is shot by its own
 headless viewer process::
@@ -27,20 +27,12 @@ Without a GPU, Mesa's software Vulkan driver (Debian: ``mesa-vulkan-drivers``) p
 the "llvmpipe" adapter. Without any Vulkan adapter the viewer panics on its first frame
 ("Failed to get render context", exit code 102); that becomes :class:`NoAdapterError`,
 a :class:`RenderError` whose message says what to install.
-
-Example::
-
-    from psoviz.render import render, animate
-    render("run.rrd", "figures/")                     # figures/run-2d.png, run-3d.png, run-metrics.png
-    render("run.rrd", "figures/", views=["2d"], iteration=10, size=(800, 800))
-    animate("run.rrd", "figures/run.gif", frames=30)  # needs Pillow
 """
 
 from __future__ import annotations
 
 import io
 import json
-import math
 import os
 import shutil
 import signal
@@ -50,29 +42,16 @@ import sys
 import tempfile
 import threading
 import time
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any, Sequence
 
-from .errors import InputError, NoAdapterError, RecordingError, RenderError
-from .record import schema
+from ..errors import InputError, NoAdapterError, RenderError
+from ..record import schema
+from .blueprints import VIEWS, blueprint, view_name
+from .info import RecordingInfo, _check_iteration, read_recording_info
 
-__all__ = [
-    "VIEWS",
-    "NoAdapterError",
-    "RenderError",
-    "RecordingInfo",
-    "Viewer",
-    "animate",
-    "camera_3d",
-    "check_renderer",
-    "frame_iterations",
-    "make_gif",
-    "read_recording_info",
-    "render",
-]
+__all__ = ["DEFAULT_SIZE", "INSTALL_HINT", "MAX_SIZE", "Viewer", "check_renderer", "rerun_command"]
 
-VIEWS = ("2d", "3d", "metrics")
 DEFAULT_SIZE = (1600, 900)
 MAX_SIZE = 8192
 INSTALL_HINT = "apt-get install mesa-vulkan-drivers"
@@ -85,231 +64,6 @@ _chrome: tuple[int, int] | None = None
 
 # What the viewer prints when it cannot render (no Vulkan adapter; the GL fallback fails too).
 _NO_ADAPTER_SIGNS = ("failed to get render context", "no graphics adapter", "no suitable adapter")
-
-
-# --- what a picture needs to know about a recording --------------------------------
-
-
-@dataclass(frozen=True)
-class RecordingInfo:
-    """Facts read from an .rrd before showing it: ids, iterations, world size."""
-
-    application_id: str
-    recording_id: str
-    first_iteration: int
-    last_iteration: int
-    width: float
-    height: float
-    start: tuple[float, float] | None  # None when the recording does not say
-    entities: frozenset[str]  # entity paths, each with a leading "/"
-
-
-def read_recording_info(recording: str | Path) -> RecordingInfo:
-    """Read ids, the recorded iteration range and the world's size from ``recording``.
-
-    The world's size comes from the scenario document (``schema.RUN_SCENARIO``), or else
-    from the map border (``schema.MAP_BORDER``). Raises
-    :class:`~psoviz.errors.RecordingError` for a file that is not a psoviz recording.
-    """
-    import rerun as rr
-
-    path = Path(recording)
-    if not path.is_file():
-        raise RecordingError(f"{path}: no such recording")
-    try:
-        reader = rr.chunk.RrdReader(str(path))
-        stores = reader.recordings()
-        summary = reader.store().summary()
-    except Exception as exc:  # noqa: BLE001 - the SDK raises several kinds for a bad file
-        raise RecordingError(f"{path}: not a readable Rerun recording ({exc})") from exc
-    if not stores:
-        raise RecordingError(f"{path}: holds no recording (a blueprint file?)")
-    store = stores[0]
-    entities = frozenset(line.split(" ", 1)[0] for line in summary.splitlines() if line)
-    if f"/{schema.WORLD_2D}" not in entities and not any(e.startswith(f"/{schema.WORLD_2D}/") for e in entities):
-        raise RecordingError(f"{path}: not a psoviz recording (no /{schema.WORLD_2D} entities)")
-
-    first, last = _iteration_range(reader, store, path)
-    size, start = _world_size(reader, store, entities)
-    if size is None:
-        raise RecordingError(
-            f"{path}: cannot tell the world's size (neither /{schema.RUN_SCENARIO} nor /{schema.MAP_BORDER})"
-        )
-    return RecordingInfo(
-        application_id=str(store.application_id),
-        recording_id=str(store.recording_id),
-        first_iteration=first,
-        last_iteration=last,
-        width=size[0],
-        height=size[1],
-        start=start,
-        entities=entities,
-    )
-
-
-def _iteration_range(reader: Any, store: Any, path: Path) -> tuple[int, int]:
-    import pyarrow.compute as pc
-
-    lows, highs = [], []
-    # The metrics are small and written at every recorded iteration; any entity will do else.
-    for content in (f"/{schema.METRICS}/**", "/**"):
-        for chunk in reader.stream(store=store).filter(has_timeline=schema.TIMELINE, content=content).to_chunks():
-            column = chunk.to_record_batch().column(schema.TIMELINE)
-            if len(column):
-                lows.append(pc.min(column).as_py())
-                highs.append(pc.max(column).as_py())
-        if highs:
-            break
-    if not highs:
-        raise RecordingError(f"{path}: no data on the '{schema.TIMELINE}' timeline")
-    return int(min(lows)), int(max(highs))
-
-
-def _static_column(reader: Any, store: Any, entity: str, suffix: str) -> list[Any]:
-    values: list[Any] = []
-    for chunk in reader.stream(store=store).filter(content=f"/{entity}").to_chunks():
-        batch = chunk.to_record_batch()
-        for name in batch.schema.names:
-            if name.endswith(suffix):
-                values.extend(v for v in batch.column(name).to_pylist() if v is not None)
-    return values
-
-
-def _world_size(
-    reader: Any, store: Any, entities: frozenset[str]
-) -> tuple[tuple[float, float] | None, tuple[float, float] | None]:
-    start = None
-    if f"/{schema.RUN_SCENARIO}" in entities:
-        import yaml
-
-        for text in _static_column(reader, store, schema.RUN_SCENARIO, ":text"):
-            try:
-                document = yaml.safe_load(text[0] if isinstance(text, list) else text)
-            except yaml.YAMLError:
-                continue
-            size = _size_of(document)
-            if size is not None:
-                if isinstance(document.get("start"), (list, tuple)) and len(document["start"]) == 2:
-                    start = (float(document["start"][0]), float(document["start"][1]))
-                return size, start
-    if f"/{schema.MAP_BORDER}" in entities:
-        points = [
-            p
-            for strips in _static_column(reader, store, schema.MAP_BORDER, ":strips")
-            for strip in strips
-            for p in strip
-        ]
-        if points:
-            xs, ys = [p[0] for p in points], [p[1] for p in points]
-            if max(xs) > min(xs) and max(ys) > min(ys):
-                return (float(max(xs)), float(max(ys))), start
-    return None, start
-
-
-def _size_of(document: Any) -> tuple[float, float] | None:
-    if not isinstance(document, dict):
-        return None
-    if "width" in document and "height" in document:
-        return float(document["width"]), float(document["height"])
-    grid = document.get("grid")
-    if isinstance(grid, (int, float)) and not isinstance(grid, bool):
-        return float(grid), float(grid)
-    if isinstance(grid, (list, tuple)) and len(grid) == 2:
-        return float(grid[0]), float(grid[1])
-    return None
-
-
-# --- one blueprint per view ------------------------------------------------------------
-
-
-def view_name(view: str) -> str:
-    """The name the view carries in its blueprint (how the viewer's state reports it)."""
-    return f"psoviz-{view}"
-
-
-def camera_3d(info: RecordingInfo) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-    """(eye position, look target): oblique from the start's corner, at the grid's centre.
-
-    The eye sits behind the start's corner, turned 30 degrees off the start-goal diagonal
-    (so a path along the diagonal is not foreshortened), 35 degrees above the floor.
-    """
-    w, h = info.width, info.height
-    sx, sy = info.start if info.start is not None else (0.0, 0.0)
-    corner = (0.0 if sx <= w / 2 else w, 0.0 if sy <= h / 2 else h)
-    extent = max(w, h)
-    target = (w / 2, h / 2, 0.05 * extent)
-    azimuth = math.atan2(corner[1] - h / 2, corner[0] - w / 2) + math.radians(30.0)
-    elevation = math.radians(35.0)
-    distance = 1.3 * extent
-    eye = (
-        target[0] + distance * math.cos(elevation) * math.cos(azimuth),
-        target[1] + distance * math.cos(elevation) * math.sin(azimuth),
-        target[2] + distance * math.sin(elevation),
-    )
-    return eye, target
-
-
-def blueprint(view: str, info: RecordingInfo) -> Any:
-    """A blueprint holding one view and no panels: the figure alone.
-
-    Particle labels ("particle 17", from the recording's AnnotationContext) are hidden:
-    with a swarm they pile up into an unreadable cloud.
-    """
-    import rerun as rr
-    import rerun.blueprint as rrb
-
-    margin = 0.03 * max(info.width, info.height)
-    if view == "2d":
-        # Seen from "/", so that the y-up flip logged on the WORLD_2D root applies.
-        part = rrb.Spatial2DView(
-            origin="/",
-            # Like the paper's figures: the swarm's current paths, not its memory or velocities.
-            contents=[f"+ /{schema.WORLD_2D}/**", f"- /{schema.SWARM_PBEST}", f"- /{schema.SWARM_VELOCITIES}"],
-            name=view_name(view),
-            titlebar=False,
-            visual_bounds=rrb.VisualBounds2D(
-                x_range=[-margin, info.width + margin], y_range=[-margin, info.height + margin]
-            ),
-            overrides={
-                f"/{schema.SWARM_PATHS}": rr.LineStrips2D.from_fields(show_labels=False),
-                f"/{schema.SWARM_WAYPOINTS}": rr.Points2D.from_fields(show_labels=False),
-            },
-        )
-    elif view == "3d":
-        eye, target = camera_3d(info)
-        part = rrb.Spatial3DView(
-            origin=f"/{schema.WORLD_3D}",
-            name=view_name(view),
-            titlebar=False,
-            eye_controls=rrb.EyeControls3D(position=eye, look_target=target, eye_up=[0.0, 0.0, 1.0]),
-            # The recording draws its own floor grid; the viewer's endless one only adds noise.
-            line_grid=rrb.LineGrid3D(visible=f"/{schema.SCENE_FLOOR}" not in info.entities),
-            overrides={f"/{schema.SCENE_SWARM}": rr.LineStrips3D.from_fields(show_labels=False)},
-        )
-    elif view == "metrics":
-        wanted = [f"/{schema.metric_path('gbest_length')}", f"/{schema.OPTIMAL_LENGTH_SERIES}"]
-        present = [e for e in wanted if e in info.entities]
-        part = rrb.TimeSeriesView(
-            origin=f"/{schema.METRICS}",
-            contents=present if present else f"/{schema.METRICS}/**",
-            name=view_name(view),
-            titlebar=False,
-            defaults=[rr.SeriesLines.from_fields(widths=2.5)],
-            plot_legend=rrb.PlotLegend(corner="RightTop", visible=True),
-        )
-    else:
-        raise InputError(f"unknown view {view!r}: expected one of {', '.join(VIEWS)}")
-    return rrb.Blueprint(
-        part,
-        rrb.BlueprintPanel(state="hidden"),
-        rrb.SelectionPanel(state="hidden"),
-        rrb.TimePanel(state="hidden", play_state="following"),
-        rrb.TopPanel(state="hidden"),
-        auto_views=False,
-    )
-
-
-# --- the viewer process ----------------------------------------------------------------
 
 
 def rerun_command() -> list[str]:
@@ -597,20 +351,6 @@ class Viewer:
         raise RenderError(f"{self.recording}: not loaded by the headless viewer within {self.timeout:g} s")
 
 
-def _check_iteration(info: RecordingInfo, iteration: int | None, recording: Path) -> int:
-    """``iteration`` if the recording has it; None means the last recorded one."""
-    if iteration is None:
-        return info.last_iteration
-    if isinstance(iteration, bool) or not isinstance(iteration, int):
-        raise InputError(f"iteration: expected a whole number, got {iteration!r}")
-    if not info.first_iteration <= iteration <= info.last_iteration:
-        raise InputError(
-            f"iteration {iteration} is not in {recording} "
-            f"(iterations {info.first_iteration}..{info.last_iteration})"
-        )
-    return iteration
-
-
 def _has_iteration(state: Any, last: int) -> bool:
     for recording in state.recordings:
         if recording.store_id != state.active_recording:
@@ -698,9 +438,6 @@ def _pillow(purpose: str) -> Any:
     return Image
 
 
-# --- public entry points ---------------------------------------------------------------
-
-
 def check_renderer(timeout: float = 30.0) -> None:
     """Raise :class:`RenderError` unless the headless viewer can render here (e.g. no Vulkan).
 
@@ -717,112 +454,3 @@ def check_renderer(timeout: float = 30.0) -> None:
                 raise process.failure(f"the headless Rerun viewer cannot take a screenshot: {exc}") from exc
         finally:
             process.close()
-
-
-def render(
-    recording: str | Path,
-    out_dir: str | Path,
-    views: Iterable[str] = VIEWS,
-    iteration: int | None = None,
-    size: tuple[int, int] = DEFAULT_SIZE,
-    *,
-    timeout: float = 60.0,
-) -> list[Path]:
-    """Write one PNG per view of ``recording`` at ``iteration`` (None: the last), ``size`` pixels.
-
-    Files are named ``<recording stem>-<view>.png`` (``-<iteration>`` added when one is
-    given) in ``out_dir``, created if needed. Views: ``"2d"`` the map from above, ``"3d"``
-    blocks and paths from the start's corner, ``"metrics"`` gbest length against the optimum.
-    """
-    views = list(views)
-    for view in views:
-        if view not in VIEWS:
-            raise InputError(f"unknown view {view!r}: expected one of {', '.join(VIEWS)}")
-    if not views:
-        raise InputError("views: expected at least one of " + ", ".join(VIEWS))
-    size = _check_size(size)
-    recording = Path(recording)
-    info = read_recording_info(recording)
-    _check_iteration(info, iteration, recording)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    suffix = "" if iteration is None else f"-{iteration}"
-    written = []
-    for view in dict.fromkeys(views):
-        with Viewer(recording, view, size, info=info, timeout=timeout) as viewer:
-            written.append(viewer.save(out_dir / f"{recording.stem}-{view}{suffix}.png", iteration))
-    return written
-
-
-def frame_iterations(info: RecordingInfo, frames: int) -> list[int]:
-    """``frames`` iterations spread evenly from the first to the last, both included."""
-    if isinstance(frames, bool) or not isinstance(frames, int) or frames < 1:
-        raise InputError(f"frames: expected a whole number >= 1, got {frames!r}")
-    first, last = info.first_iteration, info.last_iteration
-    if frames == 1 or last == first:
-        return [last]
-    count = min(frames, last - first + 1)
-    return sorted({round(first + (last - first) * i / (count - 1)) for i in range(count)})
-
-
-def animate(
-    recording: str | Path,
-    out: str | Path,
-    view: str = "2d",
-    iterations: Sequence[int] | None = None,
-    *,
-    frames: int = 30,
-    size: tuple[int, int] = (800, 450),
-    fps: float = 10.0,
-    timeout: float = 60.0,
-) -> Path:
-    """An animated GIF of one view over ``iterations`` (default: ``frames`` spread evenly).
-
-    One viewer shows every frame: 30 frames of a 50-particle run at 800x450 took about
-    6 s on 2 cores with llvmpipe (start 0.6 s, 0.15-0.25 s a frame, GIF 0.3 s). Needs Pillow.
-    """
-    _pillow("an animation")
-    recording = Path(recording)
-    info = read_recording_info(recording)
-    chosen = list(iterations) if iterations is not None else frame_iterations(info, frames)
-    if not chosen:
-        raise InputError("iterations: expected at least one iteration")
-    for iteration in chosen:
-        _check_iteration(info, iteration, recording)
-    with Viewer(recording, view, size, info=info, timeout=timeout) as viewer:
-        pngs = [viewer.shot(i) for i in chosen]
-    return make_gif(pngs, out, fps=fps)
-
-
-def make_gif(
-    frames: Sequence[str | Path | bytes], out: str | Path, *, fps: float = 10.0, hold_last: float = 1.5
-) -> Path:
-    """Assemble PNG frames (paths or bytes) into a looping GIF; the last frame is held ``hold_last`` s.
-
-    Every frame uses one palette, drawn from a sample of the frames: no colour flicker
-    between frames, and about four times faster than a palette per frame.
-    """
-    Image = _pillow("an animation")
-    if not frames:
-        raise InputError("make_gif: expected at least one frame")
-    if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not (fps > 0 and math.isfinite(fps)):
-        raise InputError(f"fps: expected a positive number, got {fps!r}")
-    images = [
-        Image.open(io.BytesIO(f) if isinstance(f, (bytes, bytearray)) else f).convert("RGB") for f in frames
-    ]
-    if len({image.size for image in images}) != 1:
-        raise InputError("make_gif: the frames differ in size")
-    width, height = images[0].size
-    sample = images[:: max(1, len(images) // 8)][:8] + [images[-1]]
-    sheet = Image.new("RGB", (width, height * len(sample)))
-    for i, image in enumerate(sample):
-        sheet.paste(image, (0, i * height))
-    palette = sheet.quantize(colors=255, method=Image.Quantize.MEDIANCUT)
-    indexed = [image.quantize(palette=palette, dither=Image.Dither.NONE) for image in images]
-    step = max(int(round(1000 / fps)), 20)
-    durations = [step] * len(indexed)
-    durations[-1] = max(step, int(hold_last * 1000))
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    indexed[0].save(out, format="GIF", save_all=True, append_images=indexed[1:], duration=durations, loop=0)
-    return out

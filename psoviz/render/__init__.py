@@ -1,0 +1,50 @@
+"""Pictures of a recording from the real Rerun viewer, headless, on any machine with Vulkan.
+
+One concept a module:
+
+- :mod:`.info`: what a picture needs to know about a recording (:class:`RecordingInfo`);
+- :mod:`.blueprints`: one blueprint per view, and the 3D camera;
+- :mod:`.viewer`: the headless viewer process (:class:`Viewer`, :func:`check_renderer`),
+  the one module that drives the viewer (STYLE.md, point 12);
+- :mod:`.figures`: the entry points, :func:`render` (PNGs) and :func:`animate` (GIFs).
+
+Without any Vulkan adapter the viewer cannot render; that becomes :class:`NoAdapterError`,
+a :class:`RenderError` whose message says what to install.
+
+Example::
+
+    from psoviz.render import render, animate
+    render("run.rrd", "figures/")                     # figures/run-2d.png, run-3d.png, run-metrics.png
+    render("run.rrd", "figures/", views=["2d"], iteration=10, size=(800, 800))
+    animate("run.rrd", "figures/run.gif", frames=30)  # needs Pillow
+"""
+
+from __future__ import annotations
+
+from ..errors import NoAdapterError, RenderError
+from .blueprints import VIEWS, blueprint, camera_3d, view_name
+from .figures import animate, frame_iterations, make_gif, render
+from .info import RecordingInfo, read_recording_info
+from .viewer import DEFAULT_SIZE, INSTALL_HINT, MAX_SIZE, Viewer, check_renderer, rerun_command
+
+__all__ = [
+    "VIEWS",
+    "NoAdapterError",
+    "RenderError",
+    "RecordingInfo",
+    "Viewer",
+    "animate",
+    "camera_3d",
+    "check_renderer",
+    "frame_iterations",
+    "make_gif",
+    "read_recording_info",
+    "render",
+    # Public before the split as well, though not listed: the CLI and tests import rerun_command.
+    "DEFAULT_SIZE",
+    "INSTALL_HINT",
+    "MAX_SIZE",
+    "blueprint",
+    "rerun_command",
+    "view_name",
+]

@@ -1,0 +1,101 @@
+"""One blueprint per view: the figure alone, and where the 3D camera looks from."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from ..errors import InputError
+from ..record import schema
+from .info import RecordingInfo
+
+__all__ = ["VIEWS", "blueprint", "camera_3d", "view_name"]
+
+VIEWS = ("2d", "3d", "metrics")
+
+
+def view_name(view: str) -> str:
+    """The name the view carries in its blueprint (how the viewer's state reports it)."""
+    return f"psoviz-{view}"
+
+
+def camera_3d(info: RecordingInfo) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """(eye position, look target): oblique from the start's corner, at the grid's centre.
+
+    The eye sits behind the start's corner, turned 30 degrees off the start-goal diagonal
+    (so a path along the diagonal is not foreshortened), 35 degrees above the floor.
+    """
+    w, h = info.width, info.height
+    sx, sy = info.start if info.start is not None else (0.0, 0.0)
+    corner = (0.0 if sx <= w / 2 else w, 0.0 if sy <= h / 2 else h)
+    extent = max(w, h)
+    target = (w / 2, h / 2, 0.05 * extent)
+    azimuth = math.atan2(corner[1] - h / 2, corner[0] - w / 2) + math.radians(30.0)
+    elevation = math.radians(35.0)
+    distance = 1.3 * extent
+    eye = (
+        target[0] + distance * math.cos(elevation) * math.cos(azimuth),
+        target[1] + distance * math.cos(elevation) * math.sin(azimuth),
+        target[2] + distance * math.sin(elevation),
+    )
+    return eye, target
+
+
+def blueprint(view: str, info: RecordingInfo) -> Any:
+    """A blueprint holding one view and no panels: the figure alone.
+
+    Particle labels ("particle 17", from the recording's AnnotationContext) are hidden:
+    with a swarm they pile up into an unreadable cloud.
+    """
+    import rerun as rr
+    import rerun.blueprint as rrb
+
+    margin = 0.03 * max(info.width, info.height)
+    if view == "2d":
+        # Seen from "/", so that the y-up flip logged on the WORLD_2D root applies.
+        part = rrb.Spatial2DView(
+            origin="/",
+            # Like the paper's figures: the swarm's current paths, not its memory or velocities.
+            contents=[f"+ /{schema.WORLD_2D}/**", f"- /{schema.SWARM_PBEST}", f"- /{schema.SWARM_VELOCITIES}"],
+            name=view_name(view),
+            titlebar=False,
+            visual_bounds=rrb.VisualBounds2D(
+                x_range=[-margin, info.width + margin], y_range=[-margin, info.height + margin]
+            ),
+            overrides={
+                f"/{schema.SWARM_PATHS}": rr.LineStrips2D.from_fields(show_labels=False),
+                f"/{schema.SWARM_WAYPOINTS}": rr.Points2D.from_fields(show_labels=False),
+            },
+        )
+    elif view == "3d":
+        eye, target = camera_3d(info)
+        part = rrb.Spatial3DView(
+            origin=f"/{schema.WORLD_3D}",
+            name=view_name(view),
+            titlebar=False,
+            eye_controls=rrb.EyeControls3D(position=eye, look_target=target, eye_up=[0.0, 0.0, 1.0]),
+            # The recording draws its own floor grid; the viewer's endless one only adds noise.
+            line_grid=rrb.LineGrid3D(visible=f"/{schema.SCENE_FLOOR}" not in info.entities),
+            overrides={f"/{schema.SCENE_SWARM}": rr.LineStrips3D.from_fields(show_labels=False)},
+        )
+    elif view == "metrics":
+        wanted = [f"/{schema.metric_path('gbest_length')}", f"/{schema.OPTIMAL_LENGTH_SERIES}"]
+        present = [e for e in wanted if e in info.entities]
+        part = rrb.TimeSeriesView(
+            origin=f"/{schema.METRICS}",
+            contents=present if present else f"/{schema.METRICS}/**",
+            name=view_name(view),
+            titlebar=False,
+            defaults=[rr.SeriesLines.from_fields(widths=2.5)],
+            plot_legend=rrb.PlotLegend(corner="RightTop", visible=True),
+        )
+    else:
+        raise InputError(f"unknown view {view!r}: expected one of {', '.join(VIEWS)}")
+    return rrb.Blueprint(
+        part,
+        rrb.BlueprintPanel(state="hidden"),
+        rrb.SelectionPanel(state="hidden"),
+        rrb.TimePanel(state="hidden", play_state="following"),
+        rrb.TopPanel(state="hidden"),
+        auto_views=False,
+    )

@@ -1,0 +1,124 @@
+"""The entry points: PNGs of a recording's views, and animated GIFs of one view."""
+
+from __future__ import annotations
+
+import io
+import math
+from pathlib import Path
+from typing import Iterable, Sequence
+
+from ..errors import InputError
+from .blueprints import VIEWS
+from .info import RecordingInfo, _check_iteration, read_recording_info
+from .viewer import DEFAULT_SIZE, Viewer, _check_size, _pillow
+
+__all__ = ["animate", "frame_iterations", "make_gif", "render"]
+
+
+def render(
+    recording: str | Path,
+    out_dir: str | Path,
+    views: Iterable[str] = VIEWS,
+    iteration: int | None = None,
+    size: tuple[int, int] = DEFAULT_SIZE,
+    *,
+    timeout: float = 60.0,
+) -> list[Path]:
+    """Write one PNG per view of ``recording`` at ``iteration`` (None: the last), ``size`` pixels.
+
+    Files are named ``<recording stem>-<view>.png`` (``-<iteration>`` added when one is
+    given) in ``out_dir``, created if needed. Views: ``"2d"`` the map from above, ``"3d"``
+    blocks and paths from the start's corner, ``"metrics"`` gbest length against the optimum.
+    """
+    views = list(views)
+    for view in views:
+        if view not in VIEWS:
+            raise InputError(f"unknown view {view!r}: expected one of {', '.join(VIEWS)}")
+    if not views:
+        raise InputError("views: expected at least one of " + ", ".join(VIEWS))
+    size = _check_size(size)
+    recording = Path(recording)
+    info = read_recording_info(recording)
+    _check_iteration(info, iteration, recording)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    suffix = "" if iteration is None else f"-{iteration}"
+    written = []
+    for view in dict.fromkeys(views):
+        with Viewer(recording, view, size, info=info, timeout=timeout) as viewer:
+            written.append(viewer.save(out_dir / f"{recording.stem}-{view}{suffix}.png", iteration))
+    return written
+
+
+def frame_iterations(info: RecordingInfo, frames: int) -> list[int]:
+    """``frames`` iterations spread evenly from the first to the last, both included."""
+    if isinstance(frames, bool) or not isinstance(frames, int) or frames < 1:
+        raise InputError(f"frames: expected a whole number >= 1, got {frames!r}")
+    first, last = info.first_iteration, info.last_iteration
+    if frames == 1 or last == first:
+        return [last]
+    count = min(frames, last - first + 1)
+    return sorted({round(first + (last - first) * i / (count - 1)) for i in range(count)})
+
+
+def animate(
+    recording: str | Path,
+    out: str | Path,
+    view: str = "2d",
+    iterations: Sequence[int] | None = None,
+    *,
+    frames: int = 30,
+    size: tuple[int, int] = (800, 450),
+    fps: float = 10.0,
+    timeout: float = 60.0,
+) -> Path:
+    """An animated GIF of one view over ``iterations`` (default: ``frames`` spread evenly).
+
+    One viewer shows every frame: 30 frames of a 50-particle run at 800x450 took about
+    6 s on 2 cores with llvmpipe (start 0.6 s, 0.15-0.25 s a frame, GIF 0.3 s). Needs Pillow.
+    """
+    _pillow("an animation")
+    recording = Path(recording)
+    info = read_recording_info(recording)
+    chosen = list(iterations) if iterations is not None else frame_iterations(info, frames)
+    if not chosen:
+        raise InputError("iterations: expected at least one iteration")
+    for iteration in chosen:
+        _check_iteration(info, iteration, recording)
+    with Viewer(recording, view, size, info=info, timeout=timeout) as viewer:
+        pngs = [viewer.shot(i) for i in chosen]
+    return make_gif(pngs, out, fps=fps)
+
+
+def make_gif(
+    frames: Sequence[str | Path | bytes], out: str | Path, *, fps: float = 10.0, hold_last: float = 1.5
+) -> Path:
+    """Assemble PNG frames (paths or bytes) into a looping GIF; the last frame is held ``hold_last`` s.
+
+    Every frame uses one palette, drawn from a sample of the frames: no colour flicker
+    between frames, and about four times faster than a palette per frame.
+    """
+    Image = _pillow("an animation")
+    if not frames:
+        raise InputError("make_gif: expected at least one frame")
+    if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not (fps > 0 and math.isfinite(fps)):
+        raise InputError(f"fps: expected a positive number, got {fps!r}")
+    images = [
+        Image.open(io.BytesIO(f) if isinstance(f, (bytes, bytearray)) else f).convert("RGB") for f in frames
+    ]
+    if len({image.size for image in images}) != 1:
+        raise InputError("make_gif: the frames differ in size")
+    width, height = images[0].size
+    sample = images[:: max(1, len(images) // 8)][:8] + [images[-1]]
+    sheet = Image.new("RGB", (width, height * len(sample)))
+    for i, image in enumerate(sample):
+        sheet.paste(image, (0, i * height))
+    palette = sheet.quantize(colors=255, method=Image.Quantize.MEDIANCUT)
+    indexed = [image.quantize(palette=palette, dither=Image.Dither.NONE) for image in images]
+    step = max(int(round(1000 / fps)), 20)
+    durations = [step] * len(indexed)
+    durations[-1] = max(step, int(hold_last * 1000))
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    indexed[0].save(out, format="GIF", save_all=True, append_images=indexed[1:], duration=durations, loop=0)
+    return out

@@ -1,0 +1,155 @@
+"""What a picture needs to know about a recording: ids, iterations, world size."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError, RecordingError
+from ..record import schema
+
+__all__ = ["RecordingInfo", "read_recording_info"]
+
+
+@dataclass(frozen=True)
+class RecordingInfo:
+    """Facts read from an .rrd before showing it: ids, iterations, world size."""
+
+    application_id: str
+    recording_id: str
+    first_iteration: int
+    last_iteration: int
+    width: float
+    height: float
+    start: tuple[float, float] | None  # None when the recording does not say
+    entities: frozenset[str]  # entity paths, each with a leading "/"
+
+
+def read_recording_info(recording: str | Path) -> RecordingInfo:
+    """Read ids, the recorded iteration range and the world's size from ``recording``.
+
+    The world's size comes from the scenario document (``schema.RUN_SCENARIO``), or else
+    from the map border (``schema.MAP_BORDER``). Raises
+    :class:`~psoviz.errors.RecordingError` for a file that is not a psoviz recording.
+    """
+    import rerun as rr
+
+    path = Path(recording)
+    if not path.is_file():
+        raise RecordingError(f"{path}: no such recording")
+    try:
+        reader = rr.chunk.RrdReader(str(path))
+        stores = reader.recordings()
+        summary = reader.store().summary()
+    except Exception as exc:  # noqa: BLE001 - the SDK raises several kinds for a bad file
+        raise RecordingError(f"{path}: not a readable Rerun recording ({exc})") from exc
+    if not stores:
+        raise RecordingError(f"{path}: holds no recording (a blueprint file?)")
+    store = stores[0]
+    entities = frozenset(line.split(" ", 1)[0] for line in summary.splitlines() if line)
+    if f"/{schema.WORLD_2D}" not in entities and not any(e.startswith(f"/{schema.WORLD_2D}/") for e in entities):
+        raise RecordingError(f"{path}: not a psoviz recording (no /{schema.WORLD_2D} entities)")
+
+    first, last = _iteration_range(reader, store, path)
+    size, start = _world_size(reader, store, entities)
+    if size is None:
+        raise RecordingError(
+            f"{path}: cannot tell the world's size (neither /{schema.RUN_SCENARIO} nor /{schema.MAP_BORDER})"
+        )
+    return RecordingInfo(
+        application_id=str(store.application_id),
+        recording_id=str(store.recording_id),
+        first_iteration=first,
+        last_iteration=last,
+        width=size[0],
+        height=size[1],
+        start=start,
+        entities=entities,
+    )
+
+
+def _iteration_range(reader: Any, store: Any, path: Path) -> tuple[int, int]:
+    import pyarrow.compute as pc
+
+    lows, highs = [], []
+    # The metrics are small and written at every recorded iteration; any entity will do else.
+    for content in (f"/{schema.METRICS}/**", "/**"):
+        for chunk in reader.stream(store=store).filter(has_timeline=schema.TIMELINE, content=content).to_chunks():
+            column = chunk.to_record_batch().column(schema.TIMELINE)
+            if len(column):
+                lows.append(pc.min(column).as_py())
+                highs.append(pc.max(column).as_py())
+        if highs:
+            break
+    if not highs:
+        raise RecordingError(f"{path}: no data on the '{schema.TIMELINE}' timeline")
+    return int(min(lows)), int(max(highs))
+
+
+def _static_column(reader: Any, store: Any, entity: str, suffix: str) -> list[Any]:
+    values: list[Any] = []
+    for chunk in reader.stream(store=store).filter(content=f"/{entity}").to_chunks():
+        batch = chunk.to_record_batch()
+        for name in batch.schema.names:
+            if name.endswith(suffix):
+                values.extend(v for v in batch.column(name).to_pylist() if v is not None)
+    return values
+
+
+def _world_size(
+    reader: Any, store: Any, entities: frozenset[str]
+) -> tuple[tuple[float, float] | None, tuple[float, float] | None]:
+    start = None
+    if f"/{schema.RUN_SCENARIO}" in entities:
+        import yaml
+
+        for text in _static_column(reader, store, schema.RUN_SCENARIO, ":text"):
+            try:
+                document = yaml.safe_load(text[0] if isinstance(text, list) else text)
+            except yaml.YAMLError:
+                continue
+            size = _size_of(document)
+            if size is not None:
+                if isinstance(document.get("start"), (list, tuple)) and len(document["start"]) == 2:
+                    start = (float(document["start"][0]), float(document["start"][1]))
+                return size, start
+    if f"/{schema.MAP_BORDER}" in entities:
+        points = [
+            p
+            for strips in _static_column(reader, store, schema.MAP_BORDER, ":strips")
+            for strip in strips
+            for p in strip
+        ]
+        if points:
+            xs, ys = [p[0] for p in points], [p[1] for p in points]
+            if max(xs) > min(xs) and max(ys) > min(ys):
+                return (float(max(xs)), float(max(ys))), start
+    return None, start
+
+
+def _size_of(document: Any) -> tuple[float, float] | None:
+    if not isinstance(document, dict):
+        return None
+    if "width" in document and "height" in document:
+        return float(document["width"]), float(document["height"])
+    grid = document.get("grid")
+    if isinstance(grid, (int, float)) and not isinstance(grid, bool):
+        return float(grid), float(grid)
+    if isinstance(grid, (list, tuple)) and len(grid) == 2:
+        return float(grid[0]), float(grid[1])
+    return None
+
+
+def _check_iteration(info: RecordingInfo, iteration: int | None, recording: Path) -> int:
+    """``iteration`` if the recording has it; None means the last recorded one."""
+    if iteration is None:
+        return info.last_iteration
+    if isinstance(iteration, bool) or not isinstance(iteration, int):
+        raise InputError(f"iteration: expected a whole number, got {iteration!r}")
+    if not info.first_iteration <= iteration <= info.last_iteration:
+        raise InputError(
+            f"iteration {iteration} is not in {recording} "
+            f"(iterations {info.first_iteration}..{info.last_iteration})"
+        )
+    return iteration
