@@ -18,9 +18,8 @@ from typing import Any, Iterator
 import click
 
 from ._version import __version__
-from .errors import InputError, PsovizError
+from .errors import InputError, NoPathError, PsovizError
 
-EXIT_NO_PATH = 3
 EXIT_INTERRUPTED = 130
 
 # Existence is checked by the loader, whose message names the file the psoviz way.
@@ -145,6 +144,9 @@ def run(
     from .reference import optimum_for
     from .scenario import load_scenario
 
+    if render_figures and no_rrd:
+        raise click.UsageError("--render needs the Rerun recording (drop --no-rrd)")
+
     problem = load_scenario(scenario).with_pso(
         seed=seed, particles=particles, iterations=iterations, waypoints=waypoints, mode=mode
     )
@@ -153,8 +155,7 @@ def run(
         message = f"{scenario.name}: the goal cannot be reached: no collision-free path exists ({optimum.method})"
         if as_json:
             click.echo(json.dumps({"scenario": problem.name, "error": message, "collision_free": False}))
-        click.echo(f"psoviz: {message}", err=True)
-        sys.exit(EXIT_NO_PATH)
+        raise NoPathError(message)
 
     from .record import build_recorders
 
@@ -192,14 +193,13 @@ def run(
             click.echo(f"psoviz: interrupted at iteration {result.iterations}", err=True)
         sys.exit(EXIT_INTERRUPTED)
     if not result.collision_free:
-        click.echo(f"psoviz: {problem.name}: PSO found no collision-free path", err=True)
-        sys.exit(EXIT_NO_PATH)
+        raise NoPathError(f"{problem.name}: PSO found no collision-free path")
 
 
 @main.command()
 @click.argument("scenarios", nargs=-1, required=True, type=scenario_file)
 def validate(scenarios: tuple[Path, ...]) -> None:
-    """Check scenario files without running them (exit 2 on the first bad one)."""
+    """Check scenario files without running them (every file is checked; exit 2 if any is bad)."""
     from .errors import ScenarioError
     from .scenario import load_scenario
 
