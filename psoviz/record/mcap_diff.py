@@ -42,6 +42,7 @@ from ..diff import DEFAULT_ATOL, DEFAULT_RTOL, DiffReport, RecordComparer, metad
 from ..errors import RecordingError
 from . import schema as S
 from .mcap_read import _SHAPES, open_mcap  # _SHAPES: (message type, field) -> array shape
+from .mcap_read import _short as _reason  # one wording for reader errors
 
 __all__ = ["diff_mcap"]
 
@@ -107,11 +108,6 @@ class _McapSide:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-def _reason(exc: BaseException) -> str:
-    text = str(exc).strip().splitlines()
-    return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
 
 
 def diff_mcap(a: Path, b: Path, *, rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL,

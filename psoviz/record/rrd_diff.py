@@ -41,6 +41,7 @@ import numpy as np
 from ..diff import DEFAULT_ATOL, DEFAULT_RTOL, DiffReport, Divergence, FieldStats, compare_arrays, metadata_differences
 from ..errors import RecordingError
 from . import schema
+from .rrd_read import _first_line  # one wording for Rerun reader errors
 
 __all__ = ["diff_rrd"]
 
@@ -135,11 +136,6 @@ def _compare_outcome(report: DiffReport, a: dict[str, Any], b: dict[str, Any], s
 
 def _failure(path: Path, what: str) -> RecordingError:
     return RecordingError(f"{path}: {what}")
-
-
-def _first_line(exc: BaseException) -> str:
-    text = str(exc).strip().splitlines()
-    return (text[0] if text else type(exc).__name__).replace("Failed to read RRD file at ", "").strip()
 
 
 class _Side:
