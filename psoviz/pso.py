@@ -92,9 +92,9 @@ class SwarmState:
         """Convergence diagnostics of this iteration, computed once however many sinks ask.
 
         Written with bare ufunc reductions: the same arithmetic, summed in the same order, as
-        ``mean``, ``np.linalg.norm(axis=...)`` and ``np.median``, so the same bits (a recorder
-        test compares them), at well under half their call overhead; every recorder pays this
-        once per iteration.
+        ``mean`` and ``np.linalg.norm(axis=...)``, so the same bits (a recorder test compares
+        them), at well under half their call overhead; every recorder pays this once per
+        iteration.
         """
         n = self.particles
         add, sqrt = np.add.reduce, np.sqrt
@@ -104,13 +104,12 @@ class SwarmState:
         # (n, K) per-waypoint speed; a sum of two is a + b whichever way it is reduced
         speeds = sqrt(squares[..., 0] + squares[..., 1])
         costs = self.costs
-        terms = self.terms
-        feasible = np.count_nonzero((terms.collision == 0) & (terms.bounds == 0))
+        feasible = np.count_nonzero(self.terms.collision_free)
         return {
             "gbest_cost": self.gbest_cost,
             "gbest_length": self.gbest_length,
             "mean_cost": float(add(costs) / n),
-            "median_cost": _median(costs),
+            "median_cost": float(np.median(costs)),
             # Mean distance to the swarm's centroid in the 2K-dimensional search space.
             "diversity": float(add(sqrt(add(deviation * deviation, axis=1))) / n),
             "mean_speed": float(add(speeds, axis=None) / speeds.size),
@@ -119,19 +118,6 @@ class SwarmState:
             "inertia": float(self.inertia),
             "subswarms": float(self.subswarm.max() + 1),
         }
-
-
-def _median(values: np.ndarray) -> float:
-    """``float(np.median(values))`` of a 1-D float array, bit for bit, without its overhead."""
-    size = values.size
-    if size == 0:
-        return float("nan")
-    half = size // 2
-    kth = (half - 1, half, size - 1) if size % 2 == 0 else (half, size - 1)
-    part = np.partition(values, kth)  # the last is the maximum: NaN if there is one
-    if part[-1] != part[-1]:
-        return float("nan")
-    return float(part[half]) if size % 2 else float((part[half - 1] + part[half]) / 2)
 
 
 def _make_state(**kwargs) -> SwarmState:
@@ -228,8 +214,7 @@ def step(
     subswarm = state.subswarm
     count = int(subswarm.max()) + 1
     # Each particle follows the best of its own sub-swarm; with one sub-swarm that is gbest (2).
-    leaders = _leaders(subswarm, state.pbest_costs, count) if count > 1 else np.array([tau])
-    social = state.pbest_positions[leaders][subswarm]
+    social = state.pbest_positions[_leaders(subswarm, state.pbest_costs, count)][subswarm] if count > 1 else gbest
     r1 = rng.random(x.shape)
     r2 = rng.random(x.shape)
     velocities = (
