@@ -56,6 +56,20 @@ def test_an_output_directory_that_cannot_be_made_is_one_clear_error(tmp_path):
     assert "cannot create the output directory" in out.stderr and "Traceback" not in out.output
 
 
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the display check is for X11/Wayland")
+def test_spawn_without_a_display_is_refused_at_once_and_leaves_no_file(tmp_path, monkeypatch):
+    # Without this check the viewer fails to open a window and the run waits ~15 s for it.
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    began = time.monotonic()
+    out = invoke("run", SCENARIOS / "one_obstacle.yaml", *FAST, "--out", tmp_path, "--spawn")
+    assert out.exit_code == 2
+    assert "--spawn needs a display" in out.stderr and "psoviz view FILE --web" in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1 and "Traceback" not in out.output
+    assert time.monotonic() - began < 10
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_info_describes_a_recording_and_refuses_a_broken_one(tmp_path):
     invoke("run", SCENARIOS / "two_obstacles.yaml", *FAST, "--out", tmp_path, "-q")
     good = invoke("info", tmp_path / "two_obstacles.mcap")

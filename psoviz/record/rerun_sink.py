@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import uuid
 from functools import lru_cache
 from pathlib import Path
@@ -28,6 +29,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..errors import InputError, RecordingError
+from ..rerun_binary import rerun_command
 from . import schema
 from .rerun_scene import default_blueprint, log_static
 
@@ -97,6 +99,15 @@ def _strips(points: np.ndarray) -> Any:
     flat = pa.array(np.ascontiguousarray(points, dtype=np.float32).reshape(-1))
     inner = pa.FixedSizeListArray.from_arrays(flat, type=strip_type.value_type)
     return pa.ListArray.from_arrays(pa.array(np.arange(0, (count + 1) * p, p, dtype=np.int32)), inner, type=strip_type)
+
+
+def _check_display() -> None:
+    """Fail at once where a spawned viewer cannot open a window (it would fail after ~15 s)."""
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise RecordingError(
+            "--spawn needs a display (neither DISPLAY nor WAYLAND_DISPLAY is set): record to a file and "
+            "open it with `psoviz view FILE --web`, or stream to a viewer elsewhere with --connect URL"
+        )
 
 
 class _SeriesBlock:
@@ -201,7 +212,9 @@ class RerunRecorder:
         rec.set_log_tick_enabled(False)
         try:
             if self.spawn:
-                rec.spawn(connect=False)
+                _check_display()
+                # The binary rerun-sdk installed: a venv that is not activated has no `rerun` on PATH.
+                rr.spawn(connect=False, executable_path=rerun_command()[0], recording=rec)
                 sinks.append(rr.GrpcSink())
             if self.connect:
                 sinks.append(rr.GrpcSink(self.connect))
@@ -217,7 +230,9 @@ class RerunRecorder:
             self._discard()
             if isinstance(exc, RecordingError):
                 raise
-            raise RecordingError(f"cannot start the Rerun recording: {exc}") from exc
+            # The SDK's messages run to several lines of install advice: the first one says it.
+            reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise RecordingError(f"cannot start the Rerun recording: {reason}") from exc
 
     def write(self, state: SwarmState) -> None:
         if self._rec is None or self._closed:

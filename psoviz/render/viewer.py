@@ -38,7 +38,6 @@ import shutil
 import signal
 import socket
 import subprocess
-import sys
 import tempfile
 import threading
 import time
@@ -46,6 +45,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from ..errors import InputError, NoAdapterError, RenderError
+from ..rerun_binary import rerun_command
 from ..record import schema
 from .blueprints import VIEWS, blueprint, view_name
 from .info import RecordingInfo, _check_iteration, read_recording_info
@@ -64,22 +64,6 @@ _chrome: tuple[int, int] | None = None
 
 # What the viewer prints when it cannot render (no Vulkan adapter; the GL fallback fails too).
 _NO_ADAPTER_SIGNS = ("failed to get render context", "no graphics adapter", "no suitable adapter")
-
-
-def rerun_command() -> list[str]:
-    """The viewer binary itself (not the Python wrapper on PATH), or the wrapper as a fallback."""
-    try:
-        import rerun_cli
-
-        binary = Path(rerun_cli.__file__).with_name("rerun.exe" if sys.platform.startswith("win") else "rerun")
-        if binary.is_file() and os.access(binary, os.X_OK):
-            return [str(binary)]
-    except ImportError:
-        pass
-    found = shutil.which("rerun")
-    if found is None:
-        raise RenderError("the Rerun viewer is not installed: pip install rerun-sdk")
-    return [found]
 
 
 def _free_port() -> int:
