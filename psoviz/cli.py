@@ -350,18 +350,31 @@ def render(recording: Path, view: str, iteration: str, size: str, out_dir: Path,
 @click.argument("recording", type=recording_file)
 @click.option("--web", is_flag=True, help="Serve Rerun's web viewer on loopback and print its URL.")
 @click.option("--port", type=click.IntRange(1024, 65535), default=9090, show_default=True, help="Web viewer port.")
-def view(recording: Path, web: bool, port: int) -> None:
+@click.option("--grpc-port", type=click.IntRange(1024, 65535), default=9876, show_default=True,
+              help="Port the web viewer fetches the recording from (forward it too, on a remote machine).")
+def view(recording: Path, web: bool, port: int, grpc_port: int) -> None:
     """Open a .rrd or .mcap RECORDING in the Rerun viewer."""
     import subprocess
+    from urllib.parse import quote
 
     if not recording.exists():
         raise InputError(f"{recording}: no such file")
-    from .render import rerun_command
+    from .rerun_binary import has_display, rerun_command
 
+    if not web and not has_display():
+        raise InputError(
+            f"{recording}: no display to open the viewer on (neither DISPLAY nor WAYLAND_DISPLAY is set); "
+            "use `psoviz view --web` and open the printed URL in a browser"
+        )
     command = rerun_command() + [str(recording)]
     if web:
-        command += ["--web-viewer", "--bind", "127.0.0.1", "--web-viewer-port", str(port)]
-        click.echo(f"serving the web viewer at http://127.0.0.1:{port} (Ctrl-C to stop)", err=True)
+        if port == grpc_port:
+            raise InputError(f"--port and --grpc-port must differ, both are {port}")
+        command += ["--web-viewer", "--bind", "127.0.0.1", "--web-viewer-port", str(port), "--port", str(grpc_port)]
+        # The page alone opens an empty viewer: the url parameter tells it where the recording is served.
+        source = quote(f"rerun+http://127.0.0.1:{grpc_port}/proxy", safe="")
+        click.echo(f"serving the web viewer at http://127.0.0.1:{port}/?url={source} (Ctrl-C to stop; "
+                   f"on a remote machine forward ports {port} and {grpc_port})", err=True)
     try:
         sys.exit(subprocess.call(command))
     except KeyboardInterrupt:

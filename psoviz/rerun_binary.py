@@ -15,7 +15,7 @@ from pathlib import Path
 
 from .errors import RenderError
 
-__all__ = ["ViewerNotInstalled", "rerun_command"]
+__all__ = ["ViewerNotInstalled", "has_display", "rerun_command"]
 
 
 class ViewerNotInstalled(RenderError):
@@ -36,3 +36,14 @@ def rerun_command() -> list[str]:
     if found is None:
         raise ViewerNotInstalled("the Rerun viewer is not installed: pip install rerun-sdk")
     return [found]
+
+
+def has_display() -> bool:
+    """Whether a native viewer window can open here (on Linux: an X11 or Wayland display).
+
+    Without one the viewer exits with a winit error, after a spawning SDK has waited ~15 s
+    for it: callers check first and point to the web viewer instead.
+    """
+    if not sys.platform.startswith("linux"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))

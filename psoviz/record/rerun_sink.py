@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 import uuid
 from functools import lru_cache
 from pathlib import Path
@@ -29,7 +28,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..errors import InputError, RecordingError
-from ..rerun_binary import rerun_command
+from ..rerun_binary import has_display, rerun_command
 from . import schema
 from .rerun_scene import default_blueprint, log_static
 
@@ -103,7 +102,7 @@ def _strips(points: np.ndarray) -> Any:
 
 def _check_display() -> None:
     """Fail at once where a spawned viewer cannot open a window (it would fail after ~15 s)."""
-    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+    if not has_display():
         raise RecordingError(
             "--spawn needs a display (neither DISPLAY nor WAYLAND_DISPLAY is set): record to a file and "
             "open it with `psoviz view FILE --web`, or stream to a viewer elsewhere with --connect URL"
