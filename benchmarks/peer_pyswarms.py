@@ -11,7 +11,7 @@ second of each, their ratio, and the median gap to the exact optimum.
 
 Both spend most of an iteration in that shared path cost, so a second table
 times the optimizers' own work per iteration: the same loop on a trivial cost
-(the sphere function), 100 and 1,000 particles.
+(the sphere function), 100, 1,000 and 10,000 particles.
 """
 
 from __future__ import annotations
@@ -119,7 +119,7 @@ def main() -> None:
 
     print("\nThe optimizers' own work per iteration (trivial cost, best of 3):")
     print(f"{'particles':>10} {'psoviz ms':>10} {'pyswarms ms':>12} {'speed ratio':>12}")
-    for particles in (100, 1000):
+    for particles in (100, 1000, 10_000):
         ours, theirs = (min(t) for t in zip(*(core_only(particles) for _ in range(3))))
         print(f"{particles:>10} {ours * 1e3:>10.3f} {theirs * 1e3:>12.3f} {theirs / ours:>11.2f}x")
 

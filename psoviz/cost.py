@@ -80,9 +80,10 @@ class PathCost:
         self.infeasible_offset = scenario.pso.infeasible_offset
 
     def paths(self, positions: np.ndarray) -> np.ndarray:
-        n = positions.shape[0]
-        ends = np.broadcast_to(self.start, (n, 1, 2)), np.broadcast_to(self.goal, (n, 1, 2))
-        return np.concatenate([ends[0], positions, ends[1]], axis=1)
+        n, k = positions.shape[:2]
+        paths = np.empty((n, k + 2, 2))
+        paths[:, 0], paths[:, 1:-1], paths[:, -1] = self.start, positions, self.goal
+        return paths
 
     def encode(self, path: np.ndarray, waypoints: int) -> np.ndarray:
         """``waypoints`` points ``(K, 2)`` whose path is the polyline ``path`` (e.g. the exact optimum).

@@ -33,8 +33,34 @@ CONTACT_TOLERANCE = 1e-9
 
 
 def segment_lengths(points: np.ndarray) -> np.ndarray:
-    """Lengths of the segments of polylines ``(..., P, 2)`` -> ``(..., P-1)``."""
-    return np.linalg.norm(np.diff(points, axis=-2), axis=-1)
+    """Lengths of the segments of polylines ``(..., P, 2)`` -> ``(..., P-1)``.
+
+    Spelled out, the arithmetic of ``np.linalg.norm(np.diff(points, axis=-2), axis=-1)`` (the
+    same bits) at a third of its overhead: the cost takes every particle's length each iteration.
+    """
+    points = np.asarray(points)
+    if not np.issubdtype(points.dtype, np.inexact):
+        points = points.astype(float)
+    d = points[..., 1:, :] - points[..., :-1, :]
+    squares = d * d
+    return np.sqrt(squares[..., 0] + squares[..., 1])
+
+
+def _coordinates(points: np.ndarray) -> np.ndarray:
+    """Points ``(..., 2)`` as ``(2, ...)``, contiguous: each coordinate one block to loop over.
+
+    numpy is slow on a trailing axis of two or a handful of elements (``(2,)`` or ``(M,)``
+    operands broadcast over it): the loops below run over all the points at once instead.
+    """
+    return points.transpose((points.ndim - 1,) + tuple(range(points.ndim - 1))).copy()
+
+
+def _within(points: np.ndarray, box: np.ndarray) -> bool:
+    """Whether all points ``(..., 2)`` lie in the closed box ``(4,)`` (a NaN does not)."""
+    coordinates = points.T.reshape(2, -1)  # x and y rows, the points in any order
+    x0, y0 = coordinates.min(axis=1, initial=np.inf).tolist()
+    x1, y1 = coordinates.max(axis=1, initial=-np.inf).tolist()
+    return bool(box[0] <= x0 and box[1] <= y0 and x1 <= box[2] and y1 <= box[3])
 
 
 def polyline_length(points: np.ndarray) -> np.ndarray:
@@ -72,6 +98,12 @@ def clipped_fraction(
     return np.clip(stop - start, 0.0, 1.0)
 
 
+# Segment-rectangle pairs per block of interior_length. Its largest temporary, four doubles a
+# pair, then stays below the 128 KiB from which malloc maps fresh pages for an array (to be
+# faulted in anew on every call, which took several times the arithmetic for 1,000 particles).
+_BLOCK_PAIRS = 3072
+
+
 def interior_length(a: np.ndarray, b: np.ndarray, rects: np.ndarray) -> np.ndarray:
     """Length of each segment inside the open interior of each rectangle: ``(..., M)``.
 
@@ -80,20 +112,39 @@ def interior_length(a: np.ndarray, b: np.ndarray, rects: np.ndarray) -> np.ndarr
     or NaN when it lies on a line; ``fmin``/``fmax`` skip the NaN, which
     leaves exactly the segments strictly inside the slab, so running along
     an edge is free.
+
+    Worked out rectangle-major, ``(M, segments)`` (see ``_coordinates``), in blocks of
+    segments: elementwise the same operations in the same order as segment by segment.
     """
-    length = np.sqrt(((b - a) ** 2).sum(-1))[..., None]
-    if rects.shape[0] == 0:
-        return np.zeros(length.shape[:-1] + (0,))
-    enter, leave = np.zeros_like(length), np.ones_like(length)
+    origin = _coordinates(a)  # (axis, ...)
+    d = _coordinates(b) - origin
+    squares = d * d
+    length = np.sqrt(squares[0] + squares[1])
+    m = rects.shape[0]
+    out = np.empty(length.shape + (m,))
+    if m == 0:
+        return out
+    # (side, axis, M, 1): [[xmin, ymin], [xmax, ymax]], contiguous so that numpy lays out the
+    # results below in this order too.
+    lines = rects.T.copy().reshape(2, 2, m, 1)
+    # All the segments in a row: (axis, 1, S), (S,) and (S, M).
+    origin, length, flat = origin.reshape(2, 1, -1), length.reshape(-1), out.reshape(-1, m)
+    size = max(_BLOCK_PAIRS // m, 16)
     with np.errstate(divide="ignore", invalid="ignore"):
-        for axis in (0, 1):
-            origin = a[..., axis, None]
-            inverse = 1.0 / (b[..., axis, None] - origin)
-            t_lo = (rects[:, axis] - origin) * inverse
-            t_hi = (rects[:, axis + 2] - origin) * inverse
-            enter = np.fmax(enter, np.fmin(t_lo, t_hi))
-            leave = np.fmin(leave, np.fmax(t_lo, t_hi))
-    return np.maximum(leave - enter, 0.0) * length
+        inverse = (1.0 / d).reshape(2, 1, -1)
+        for lo in range(0, len(length), size):
+            block = slice(lo, lo + size)
+            t = lines - origin[..., block]  # (side, axis, M, block)
+            t *= inverse[..., block]
+            near, far = np.fmin(t[0], t[1]), np.fmax(t[0], t[1])  # (axis, M, block)
+            enter = np.fmax(np.fmax(0.0, near[0]), near[1])
+            leave = np.fmin(np.fmin(1.0, far[0]), far[1])
+            flat[block] = (np.maximum(leave - enter, 0.0) * length[block]).T
+    return out
+
+
+# Rectangle columns of the corners (xmin, ymin), (xmax, ymin), (xmax, ymax), (xmin, ymax).
+_CORNER_X, _CORNER_Y = np.array([0, 2, 2, 0]), np.array([1, 1, 3, 3])
 
 
 def escape_depth(a: np.ndarray, b: np.ndarray, rects: np.ndarray, crossing: np.ndarray) -> np.ndarray:
@@ -105,23 +156,27 @@ def escape_depth(a: np.ndarray, b: np.ndarray, rects: np.ndarray, crossing: np.n
     obstacle and so points a colliding path to the obstacle's nearer end.
     """
     out = np.zeros(crossing.shape)
-    *segment, rect = np.nonzero(crossing)  # usually few: computed for the colliding pairs only
-    if rect.size == 0:
+    pairs = crossing.reshape(-1).nonzero()[0]  # usually few: computed for the colliding pairs only
+    if pairs.size == 0:
         return out
-    start, d = a[tuple(segment)], (b - a)[tuple(segment)]
-    normal = np.stack([-d[:, 1], d[:, 0]], axis=-1)
-    normal /= np.maximum(np.linalg.norm(normal, axis=-1, keepdims=True), 1e-300)
-    r = rects[rect]
-    corners = np.stack([r[:, [0, 1]], r[:, [2, 1]], r[:, [2, 3]], r[:, [0, 3]]], axis=1)  # (C, 4, 2)
-    offsets = ((corners - start[:, None, :]) * normal[:, None, :]).sum(-1)  # (C, 4)
-    out[crossing] = np.maximum(np.minimum(-offsets.min(-1), offsets.max(-1)), 0.0)
+    segment, rect = np.divmod(pairs, rects.shape[0])
+    start = a.reshape(-1, 2).take(segment, axis=0).T  # (2, C), coordinate-major as in interior_length
+    d = b.reshape(-1, 2).take(segment, axis=0).T - start
+    length = np.maximum(np.sqrt(d[1] * d[1] + d[0] * d[0]), 1e-300)  # of the normal (-dy, dx)
+    normal = -d[1] / length, d[0] / length
+    edges = rects.T.take(rect, axis=1)  # (4, C)
+    # (corner - start) . normal, (4, C): the corners in the order of _CORNER_X and _CORNER_Y
+    offsets = (
+        (edges.take(_CORNER_X, axis=0) - start[0]) * normal[0]
+        + (edges.take(_CORNER_Y, axis=0) - start[1]) * normal[1]
+    )
+    out.put(pairs, np.maximum(np.minimum(-offsets.min(axis=0), offsets.max(axis=0)), 0.0))
     return out
 
 
 def outside_length(a: np.ndarray, b: np.ndarray, box: np.ndarray) -> np.ndarray:
     """Length of each segment outside the closed box ``(4,)``: ``(...)``."""
-    lo, hi = box[:2], box[2:]
-    if np.all((a >= lo) & (a <= hi)) and np.all((b >= lo) & (b <= hi)):
+    if _within(a, box) and _within(b, box):
         # The box is convex: segments between points inside it stay inside (the usual case,
         # since the PSO keeps waypoints in the world).
         return np.zeros(a.shape[:-1])

@@ -29,7 +29,7 @@ snapshot an observer can keep.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -120,16 +120,34 @@ class SwarmState:
         }
 
 
-def _make_state(**kwargs) -> SwarmState:
-    if kwargs.get("subswarm") is None:
-        kwargs["subswarm"] = np.zeros(len(kwargs["positions"]), dtype=int)
-    for key in ("positions", "velocities", "costs", "pbest_positions", "pbest_costs", "pbest_lengths", "subswarm"):
-        kwargs[key] = _frozen(kwargs[key])
-    return SwarmState(**kwargs)
+_ARRAYS = ("positions", "velocities", "costs", "pbest_positions", "pbest_costs", "pbest_lengths", "subswarm")
+
+
+def _make_state(**fields) -> SwarmState:
+    """A state of fresh arrays (or ones already frozen), made read-only here."""
+    for key in _ARRAYS:
+        fields[key].setflags(write=False)
+    # What the frozen dataclass's __init__ does, without its object.__setattr__ per field (2 us,
+    # 4% of a 100-particle step). Every field is given, so no default is skipped.
+    state = object.__new__(SwarmState)
+    state.__dict__.update(fields)
+    return state
 
 
 def _extent(bounds: np.ndarray) -> np.ndarray:
     return bounds[2:] - bounds[:2]
+
+
+@lru_cache(maxsize=2)  # ~5 MB an entry at 10,000 particles: the run in progress and one more
+def _limits(clamp: float, bounds: tuple[float, ...], shape: tuple[int, ...]) -> tuple[np.ndarray, ...]:
+    """``(-v_max, v_max, lower, upper)`` broadcast to a swarm's shape, read-only: built once per run.
+
+    Full-size operands rather than ``(2,)`` ones: numpy runs a ``(2,)`` operand broadcast over
+    ``(n, K, 2)`` in an inner loop of two elements, which makes each clamp several times slower.
+    """
+    box = np.array(bounds)
+    v_max = clamp * _extent(box)
+    return tuple(_frozen(np.broadcast_to(limit, shape).copy()) for limit in (-v_max, v_max, box[:2], box[2:]))
 
 
 def _subswarms(settings: PSOSettings) -> int:
@@ -139,10 +157,23 @@ def _subswarms(settings: PSOSettings) -> int:
     return max(1, min(settings.subswarms, settings.particles))
 
 
+@lru_cache(maxsize=16)
+def _islands(particles: int, count: int) -> np.ndarray:
+    """The sub-swarm of each particle, ``i mod count``: one shared read-only array per layout.
+
+    States made here hold this very array, so ``_leaders`` recognizes the layout by identity.
+    """
+    return _frozen(np.arange(particles) % count)
+
+
 def _leaders(subswarm: np.ndarray, pbest_costs: np.ndarray, count: int) -> np.ndarray:
-    """Index of the best personal best of each sub-swarm: ``(count,)``."""
+    """Index of the best personal best of each sub-swarm: ``(count,)``, the first particle on a tie."""
+    n = len(subswarm)
+    if n % count == 0 and subswarm is _islands(n, count):
+        # Particle i is in sub-swarm i mod count: the sub-swarms are the columns of this view.
+        return pbest_costs.reshape(-1, count).argmin(axis=0) * count + np.arange(count)
     costs = np.where(subswarm[None, :] == np.arange(count)[:, None], pbest_costs[None, :], np.inf)
-    return np.argmin(costs, axis=1)
+    return costs.argmin(axis=1)
 
 
 def _random_paths(settings: PSOSettings, start: np.ndarray, goal: np.ndarray, bounds: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -195,7 +226,7 @@ def initialize(
         gbest_index=gbest,
         inertia=settings.inertia(0), rho=settings.rho * float(_extent(bounds).max()),
         successes=0, failures=0, stall=0, events=(f"initial gbest: particle {gbest}, cost {costs[gbest]:.6g}",),
-        subswarm=np.arange(settings.particles) % _subswarms(settings),
+        subswarm=_islands(settings.particles, _subswarms(settings)),
     )
 
 
@@ -208,31 +239,47 @@ def step(
 ) -> SwarmState:
     """One PSO iteration: eqs. (3)-(5), then (1)-(2) and the GCPSO radius update."""
     omega = settings.inertia(state.iteration)
-    x, v = state.positions, state.velocities
+    x, v, pbest = state.positions, state.velocities, state.pbest_positions
     tau = state.gbest_index
-    gbest = state.pbest_positions[tau]
     subswarm = state.subswarm
     count = int(subswarm.max()) + 1
-    # Each particle follows the best of its own sub-swarm; with one sub-swarm that is gbest (2).
-    social = state.pbest_positions[_leaders(subswarm, state.pbest_costs, count)][subswarm] if count > 1 else gbest
-    r1 = rng.random(x.shape)
-    r2 = rng.random(x.shape)
-    velocities = (
-        omega * v
-        + settings.c1 * r1 * (state.pbest_positions - x)
-        + settings.c2 * r2 * (social - x)
-    )  # (3)
+    # One draw for r1, r2 and r3: the numbers of one draw each, in the same order, at one call's cost.
+    size = x.size
+    draws = rng.random(2 * size + (size // len(x) if settings.gcpso else 0))
+    r1, r2 = draws[:size].reshape(x.shape), draws[size : 2 * size].reshape(x.shape)
+    # (3) as omega v + (c1 r1)(pbest - x) + (c2 r2)(social - x), summed left to right, in place
+    # in fresh arrays: the same arithmetic with fewer allocations (and page faults, for large swarms).
+    gap = pbest - x
+    velocities = omega * v
     if settings.gcpso:
-        r3 = rng.random(x.shape[1:])
-        velocities[tau] = gbest - x[tau] + omega * v[tau] + state.rho * (1.0 - 2.0 * r3)  # (5)
-    v_max = settings.velocity_clamp * _extent(bounds)
+        # (5) gbest - x[tau] + omega v[tau] + rho (1 - 2 r3), taking the first two from (3)'s terms.
+        r3 = draws[2 * size :].reshape(x.shape[1:])
+        perturbed = gap[tau] + velocities[tau] + state.rho * (1.0 - 2.0 * r3)
+    r1 *= settings.c1
+    r1 *= gap
+    velocities += r1
+    # Each particle follows the best of its own sub-swarm; with one sub-swarm that is gbest (2).
+    if count > 1:
+        followed = _leaders(subswarm, state.pbest_costs, count)[subswarm]
+        social = pbest.take(followed, axis=0, out=gap, mode="clip")  # "clip": no buffer; all are valid
+    else:
+        social = pbest[tau]
+    np.subtract(social, x, out=gap)
+    r2 *= settings.c2
+    r2 *= gap
+    velocities += r2
+    if settings.gcpso:
+        velocities[tau] = perturbed
+    low, high, lower, upper = _limits(settings.velocity_clamp, tuple(bounds.tolist()), x.shape)
     # np.minimum/np.maximum rather than np.clip: the same values, a fifth of the call overhead.
-    velocities = np.minimum(np.maximum(velocities, -v_max), v_max)
-    positions = x + velocities  # (4)
+    np.maximum(velocities, low, out=velocities)
+    np.minimum(velocities, high, out=velocities)
+    moved = np.add(x, velocities, out=r1)  # (4), in r1's buffer
     # The world is a hard wall: a waypoint stops at the border and loses that velocity component.
-    clipped = np.minimum(np.maximum(positions, bounds[:2]), bounds[2:])
-    velocities = np.where(clipped != positions, 0.0, velocities)
-    positions = clipped
+    # The positions take the gaps' buffer.
+    positions = np.maximum(moved, lower, out=gap)
+    np.minimum(positions, upper, out=positions)
+    np.putmask(velocities, positions != moved, 0.0)
 
     terms = cost(positions)
     costs = terms.total
@@ -240,7 +287,7 @@ def step(
     pbest_positions = np.where(improved[:, None, None], positions, state.pbest_positions)
     pbest_costs = np.where(improved, costs, state.pbest_costs)
     pbest_lengths = np.where(improved, terms.length, state.pbest_lengths)
-    new_tau = int(np.argmin(pbest_costs))  # (2)
+    new_tau = int(pbest_costs.argmin())  # (2)
     if pbest_costs[tau] <= pbest_costs[new_tau]:
         new_tau = tau  # a tie (e.g. pbests shared at the merge) keeps the current leader
     old_best, new_best = state.gbest_cost, float(pbest_costs[new_tau])
@@ -275,7 +322,7 @@ def step(
             pbest_costs = np.where(losers, pbest_costs[new_tau], pbest_costs)
             pbest_lengths = np.where(losers, pbest_lengths[new_tau], pbest_lengths)
             events.append(f"merge: {int(losers.sum())} particles take the global best as their personal best")
-        subswarm = np.zeros_like(subswarm)
+        subswarm = _islands(len(subswarm), 1)
         stall = 0
     if stall == settings.patience:
         events.append(f"stagnation: no improvement above {settings.epsilon:g} for {stall} iterations")
