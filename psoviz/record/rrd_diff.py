@@ -31,21 +31,17 @@ iterations), so memory does not grow with the length of the run.
 
 from __future__ import annotations
 
-import math
-import warnings
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 
 from ..diff import DEFAULT_ATOL, DEFAULT_RTOL, DiffReport, Divergence, FieldStats, compare_arrays, metadata_differences
-from ..errors import RecordingError
 from . import schema
-from .rrd_read import _first_line  # one wording for Rerun reader errors
+from .rrd_columns import METADATA_FIELDS, RrdColumns, aligned
 
 __all__ = ["diff_rrd"]
 
-_METADATA_FIELDS = ("scenario", "seed", "particles", "waypoints", "record_every", "psoviz_version")
 # Entities compared first (the order a first divergence is looked for within an iteration).
 _ORDER = (
     schema.SWARM_PATHS, schema.SWARM_WAYPOINTS, schema.SWARM_VELOCITIES, schema.SWARM_PBEST, schema.GBEST_PATH,
@@ -62,7 +58,7 @@ def diff_rrd(a: Path, b: Path, *, rtol: float = DEFAULT_RTOL, atol: float = DEFA
     """Compare two psoviz ``.rrd`` recordings; see the module docstring for what is compared."""
     a, b = Path(a), Path(b)
     report = DiffReport(str(a), str(b), rtol, atol, strict=strict, kind="rrd")
-    left, right = _Side(a), _Side(b)
+    left, right = RrdColumns(a), RrdColumns(b)
     for key, x, y in metadata_differences(left.metadata, right.metadata):
         report.metadata[key] = (x, y)
     thinned = set()
@@ -88,7 +84,7 @@ def diff_rrd(a: Path, b: Path, *, rtol: float = DEFAULT_RTOL, atol: float = DEFA
             continue
         found = _EntityDiff(report, entity, left.waypoints)
         counts = [0, 0]
-        for rows_a, rows_b in _aligned(left.batches(entity), right.batches(entity), left.components(entity),
+        for rows_a, rows_b in aligned(left.batches(entity), right.batches(entity), left.components(entity),
                                        right.components(entity)):
             counts[0] += len(rows_a[0])
             counts[1] += len(rows_b[0])
@@ -113,7 +109,7 @@ def _rank(entity: str) -> tuple[int, str]:
 def _compare_outcome(report: DiffReport, a: dict[str, Any], b: dict[str, Any], skip: tuple[str, ...]) -> None:
     """``run/status`` minus the metadata: what the run ended with."""
     for name in schema.RUN_STATUS_FIELDS:
-        if name in _METADATA_FIELDS or name in skip:
+        if name in METADATA_FIELDS or name in skip:
             continue
         x, y = a.get(name), b.get(name)
         if x == y:
@@ -132,197 +128,6 @@ def _compare_outcome(report: DiffReport, a: dict[str, Any], b: dict[str, Any], s
 
 
 # --- one file ----------------------------------------------------------------------------
-
-
-def _failure(path: Path, what: str) -> RecordingError:
-    return RecordingError(f"{path}: {what}")
-
-
-class _Side:
-    """One ``.rrd``: its status, scenario, temporal entities, and their rows on demand."""
-
-    def __init__(self, path: Path):
-        if not path.exists():
-            raise _failure(path, "no such file")
-        if path.is_dir():
-            raise _failure(path, "is a directory, expected a .rrd recording")
-        import rerun as rr
-
-        self.path = path
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                reader = rr.chunk.RrdReader(path)
-                if not reader.recordings():
-                    raise _failure(path, "holds no Rerun recording (only blueprints?)")
-                try:
-                    self._store: Any = reader.store()  # manifest only; chunks load on demand
-                    columns = list(self._store.schema().component_columns())
-                except Exception:  # noqa: BLE001 - no footer (a killed run): read it all
-                    self._store = reader.stream().collect()
-                    columns = list(self._store.schema().component_columns())
-        except RecordingError:
-            raise
-        except Exception as exc:  # noqa: BLE001 - the reader raises RuntimeError/ValueError with its reason
-            raise _failure(path, f"not a readable Rerun recording ({_first_line(exc)})") from None
-        self.entities: dict[str, list[str]] = {}  # entity (no leading /) -> temporal components
-        for column in columns:
-            entity = column.entity_path.lstrip("/")
-            if column.is_static or entity.startswith("__"):
-                continue
-            self.entities.setdefault(entity, []).append(column.component)
-        for components in self.entities.values():  # archetype components (strips) before AnyValues
-            components.sort(key=lambda c: ":" not in c)
-        self.status = self._static(schema.RUN_STATUS)
-        if not self.status:
-            raise _failure(path, f"a Rerun recording, but not a psoviz one (no {schema.RUN_STATUS} status)")
-        scenario = self._static(schema.RUN_SCENARIO).get("TextDocument:text")
-        self.metadata: dict[str, Any] = {k: self.status.get(k) for k in _METADATA_FIELDS}
-        if scenario:
-            import yaml
-
-            try:
-                self.metadata["scenario"] = yaml.safe_load(scenario)
-            except yaml.YAMLError:
-                self.metadata["scenario"] = scenario
-        self.waypoints = int(self.status.get("waypoints") or 0)
-
-    def _chunks(self, entity: str) -> list[Any]:
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                return self._store.stream().filter(content=f"/{entity}").to_chunks()
-        except Exception as exc:  # noqa: BLE001
-            raise _failure(self.path, f"cannot read {entity} ({_first_line(exc)})") from None
-
-    def _static(self, entity: str) -> dict[str, Any]:
-        """The last value of each static component of ``entity`` (one instance each)."""
-        values: dict[str, Any] = {}
-        for chunk in self._chunks(entity):
-            if not chunk.is_static:
-                continue
-            batch = chunk.to_record_batch()
-            for name in batch.schema.names:
-                if name.startswith("rerun.controls"):
-                    continue
-                cells = [c for c in batch.column(name).to_pylist() if c]
-                if cells:
-                    values[name] = cells[-1][0] if len(cells[-1]) == 1 else cells[-1]
-        return values
-
-    def components(self, entity: str) -> list[str]:
-        return self.entities.get(entity, [])
-
-    def batches(self, entity: str) -> Iterator[tuple[np.ndarray, dict[str, Any]]]:
-        """The entity's temporal rows chunk by chunk, in iteration order: iterations, {component: Arrow array}.
-
-        A component a chunk does not have is None. psoviz writes chunks in iteration order; a
-        file whose chunks go back in time is refused rather than compared wrongly.
-        """
-        import pyarrow as pa
-
-        components = self.components(entity)
-        chunks = self._quietly(entity, lambda: iter(self._store.stream().filter(content=f"/{entity}", is_static=False)))
-        last = None
-        while True:
-            # Warnings are silenced around each read, never across a yield: two of these
-            # generators interleave, and catch_warnings restores global state on exit.
-            batch = self._quietly(entity, lambda: _next_batch(chunks))
-            if batch is None:
-                return
-            if schema.TIMELINE not in batch.schema.names:
-                continue
-            iterations = np.asarray(batch.column(schema.TIMELINE), dtype=np.int64)
-            columns = {name: batch.column(name) if name in batch.schema.names else None for name in components}
-            if len(iterations) > 1 and (np.diff(iterations) < 0).any():  # rows in log order within a chunk
-                order = np.argsort(iterations, kind="stable")
-                iterations = iterations[order]
-                columns = {k: None if v is None else v.take(pa.array(order)) for k, v in columns.items()}
-            if last is not None and iterations[0] < last:
-                raise _failure(self.path, f"{entity}: chunks out of iteration order (not written by psoviz?)")
-            last = int(iterations[-1])
-            yield iterations, columns
-
-    def _quietly(self, entity: str, read: Any) -> Any:
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                return read()
-        except RecordingError:
-            raise
-        except Exception as exc:  # noqa: BLE001
-            raise _failure(self.path, f"cannot read {entity} ({_first_line(exc)})") from None
-
-
-def _next_batch(chunks: Iterator[Any]) -> Any:
-    """The next non-empty chunk's record batch, or None at the end."""
-    for chunk in chunks:
-        if chunk.num_rows:
-            return chunk.to_record_batch()
-    return None
-
-
-class _Buffer:
-    """Rows of one side read ahead of the other, until both have an iteration complete."""
-
-    def __init__(self, batches: Iterator[tuple[np.ndarray, dict[str, Any]]], components: list[str]):
-        self.batches, self.components = batches, components
-        self.pieces: list[tuple[np.ndarray, dict[str, Any]]] = []
-        self.done = False
-
-    @property
-    def horizon(self) -> float:
-        """Every row before this iteration has been read."""
-        if self.done:
-            return math.inf
-        return self.pieces[-1][0][-1] if self.pieces else -math.inf
-
-    def fill(self) -> None:
-        piece = next(self.batches, None)
-        if piece is None:
-            self.done = True
-        else:
-            self.pieces.append(piece)
-
-    def pop_before(self, cut: float) -> tuple[np.ndarray, dict[str, Any]]:
-        """The buffered rows of iterations before ``cut``, as one (iterations, columns)."""
-        import pyarrow as pa
-
-        taken: list[tuple[np.ndarray, dict[str, Any]]] = []
-        while self.pieces and self.pieces[0][0][0] < cut:
-            iterations, columns = self.pieces.pop(0)
-            n = int(np.searchsorted(iterations, cut, side="left"))
-            if n < len(iterations):  # keep the rest for later
-                self.pieces.insert(0, (iterations[n:], {k: None if v is None else v.slice(n) for k, v in columns.items()}))
-                iterations, columns = iterations[:n], {k: None if v is None else v.slice(0, n) for k, v in columns.items()}
-            taken.append((iterations, columns))
-        if not taken:
-            return np.zeros(0, dtype=np.int64), {}
-        merged: dict[str, Any] = {}
-        for name in self.components:
-            parts = [columns[name] for _, columns in taken]
-            present = [p for p in parts if p is not None]
-            if not present:
-                continue
-            kind = present[0].type
-            parts = [pa.nulls(len(it), type=kind) if p is None else p for p, (it, _) in zip(parts, taken)]
-            merged[name] = parts[0] if len(parts) == 1 else pa.concat_arrays(parts)
-        return np.concatenate([it for it, _ in taken]), merged
-
-
-def _aligned(batches_a: Iterator[Any], batches_b: Iterator[Any], components_a: list[str],
-             components_b: list[str]) -> Iterator[tuple[tuple[np.ndarray, dict[str, Any]], tuple[np.ndarray, dict[str, Any]]]]:
-    """The two sides' rows in windows of whole iterations: a chunk of each in memory at a time."""
-    left, right = _Buffer(batches_a, components_a), _Buffer(batches_b, components_b)
-    while True:
-        cut = min(left.horizon, right.horizon)
-        rows_a, rows_b = left.pop_before(cut), right.pop_before(cut)
-        if len(rows_a[0]) or len(rows_b[0]):
-            yield rows_a, rows_b
-        if left.done and right.done:
-            return
-        behind = left if (left.horizon <= right.horizon and not left.done) or right.done else right
-        behind.fill()
 
 
 # --- one entity --------------------------------------------------------------------------
