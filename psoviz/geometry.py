@@ -38,12 +38,26 @@ def segment_lengths(points: np.ndarray) -> np.ndarray:
     Spelled out, the arithmetic of ``np.linalg.norm(np.diff(points, axis=-2), axis=-1)`` (the
     same bits) at a third of its overhead: the cost takes every particle's length each iteration.
     """
-    points = np.asarray(points)
-    if not np.issubdtype(points.dtype, np.inexact):
-        points = points.astype(float)
+    points = _inexact(points)
     d = points[..., 1:, :] - points[..., :-1, :]
+    if d.shape[-1] != 2:  # 3-D polylines too, as norm does (psoviz itself is 2-D)
+        return np.sqrt(np.add.reduce(d * d, axis=-1))
     squares = d * d
     return np.sqrt(squares[..., 0] + squares[..., 1])
+
+
+def _inexact(points: np.ndarray) -> np.ndarray:
+    """Floating-point points: integers become float64, floats stay as they are (no copy)."""
+    points = np.asarray(points)
+    return points if np.issubdtype(points.dtype, np.inexact) else points.astype(float)
+
+
+def _segments(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Segment ends as floating-point arrays of one shape (either may be broadcast, e.g. one start)."""
+    a, b = _inexact(a), _inexact(b)
+    if a.shape != b.shape:
+        a, b = np.broadcast_arrays(a, b)
+    return a, b
 
 
 def _coordinates(points: np.ndarray) -> np.ndarray:
@@ -116,12 +130,14 @@ def interior_length(a: np.ndarray, b: np.ndarray, rects: np.ndarray) -> np.ndarr
     Worked out rectangle-major, ``(M, segments)`` (see ``_coordinates``), in blocks of
     segments: elementwise the same operations in the same order as segment by segment.
     """
+    a, b = _segments(a, b)
+    rects = _inexact(rects)
     origin = _coordinates(a)  # (axis, ...)
     d = _coordinates(b) - origin
     squares = d * d
     length = np.sqrt(squares[0] + squares[1])
     m = rects.shape[0]
-    out = np.empty(length.shape + (m,))
+    out = np.empty(length.shape + (m,), dtype=np.result_type(length, rects))
     if m == 0:
         return out
     # (side, axis, M, 1): [[xmin, ymin], [xmax, ymax]], contiguous so that numpy lays out the
@@ -156,6 +172,7 @@ def escape_depth(a: np.ndarray, b: np.ndarray, rects: np.ndarray, crossing: np.n
     obstacle and so points a colliding path to the obstacle's nearer end.
     """
     out = np.zeros(crossing.shape)
+    a, b = _segments(a, b)
     pairs = crossing.reshape(-1).nonzero()[0]  # usually few: computed for the colliding pairs only
     if pairs.size == 0:
         return out
@@ -176,6 +193,7 @@ def escape_depth(a: np.ndarray, b: np.ndarray, rects: np.ndarray, crossing: np.n
 
 def outside_length(a: np.ndarray, b: np.ndarray, box: np.ndarray) -> np.ndarray:
     """Length of each segment outside the closed box ``(4,)``: ``(...)``."""
+    a, b = _segments(a, b)
     if _within(a, box) and _within(b, box):
         # The box is convex: segments between points inside it stay inside (the usual case,
         # since the PSO keeps waypoints in the world).

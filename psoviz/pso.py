@@ -45,9 +45,15 @@ INITIAL_SPEED = 0.1  # initial velocities are uniform within this fraction of v_
 
 
 def _frozen(array: np.ndarray) -> np.ndarray:
+    """``array`` read-only for good: a view of it, frozen too, so nobody can unlock it again.
+
+    One already read-only (frozen here before, carried from state to state) is kept as it is.
+    """
     array = np.asarray(array)
+    if not array.flags.writeable:
+        return array
     array.flags.writeable = False
-    return array
+    return array.view()
 
 
 @dataclass(frozen=True, eq=False)
@@ -124,9 +130,9 @@ _ARRAYS = ("positions", "velocities", "costs", "pbest_positions", "pbest_costs",
 
 
 def _make_state(**fields) -> SwarmState:
-    """A state of fresh arrays (or ones already frozen), made read-only here."""
+    """A state of fresh arrays (or ones already frozen), made read-only here for good."""
     for key in _ARRAYS:
-        fields[key].setflags(write=False)
+        fields[key] = _frozen(fields[key])
     # What the frozen dataclass's __init__ does, without its object.__setattr__ per field (2 us,
     # 4% of a 100-particle step). Every field is given, so no default is skipped.
     state = object.__new__(SwarmState)
@@ -139,13 +145,15 @@ def _extent(bounds: np.ndarray) -> np.ndarray:
 
 
 @lru_cache(maxsize=2)  # ~5 MB an entry at 10,000 particles: the run in progress and one more
-def _limits(clamp: float, bounds: tuple[float, ...], shape: tuple[int, ...]) -> tuple[np.ndarray, ...]:
+def _limits(clamp: float, bounds: bytes, shape: tuple[int, ...]) -> tuple[np.ndarray, ...]:
     """``(-v_max, v_max, lower, upper)`` broadcast to a swarm's shape, read-only: built once per run.
 
     Full-size operands rather than ``(2,)`` ones: numpy runs a ``(2,)`` operand broadcast over
     ``(n, K, 2)`` in an inner loop of two elements, which makes each clamp several times slower.
+    ``bounds`` is the float64 box's bytes: as floats, a box at -0.0 would hit one cached at 0.0
+    and the clamped waypoints' zeros would change sign with what ran before in the process.
     """
-    box = np.array(bounds)
+    box = np.frombuffer(bounds, dtype=float)
     v_max = clamp * _extent(box)
     return tuple(_frozen(np.broadcast_to(limit, shape).copy()) for limit in (-v_max, v_max, box[:2], box[2:]))
 
@@ -172,8 +180,12 @@ def _leaders(subswarm: np.ndarray, pbest_costs: np.ndarray, count: int) -> np.nd
     if n % count == 0 and subswarm is _islands(n, count):
         # Particle i is in sub-swarm i mod count: the sub-swarms are the columns of this view.
         return pbest_costs.reshape(-1, count).argmin(axis=0) * count + np.arange(count)
-    costs = np.where(subswarm[None, :] == np.arange(count)[:, None], pbest_costs[None, :], np.inf)
-    return costs.argmin(axis=1)
+    members = subswarm[None, :] == np.arange(count)[:, None]  # (count, n)
+    leaders = np.where(members, pbest_costs[None, :], np.inf).argmin(axis=1)
+    # A sub-swarm whose every cost is +inf ties with the other sub-swarms' particles: its first one.
+    strays = ~members[np.arange(count), leaders]
+    leaders[strays] = members[strays].argmax(axis=1)
+    return leaders
 
 
 def _random_paths(settings: PSOSettings, start: np.ndarray, goal: np.ndarray, bounds: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -270,7 +282,7 @@ def step(
     velocities += r2
     if settings.gcpso:
         velocities[tau] = perturbed
-    low, high, lower, upper = _limits(settings.velocity_clamp, tuple(bounds.tolist()), x.shape)
+    low, high, lower, upper = _limits(settings.velocity_clamp, np.asarray(bounds, dtype=float).tobytes(), x.shape)
     # np.minimum/np.maximum rather than np.clip: the same values, a fifth of the call overhead.
     np.maximum(velocities, low, out=velocities)
     np.minimum(velocities, high, out=velocities)

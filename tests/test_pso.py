@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -177,3 +178,37 @@ def test_more_sub_swarms_than_particles_means_one_particle_each():
     scenario = load_scenario(SCENARIOS / "one_obstacle.yaml").with_pso(particles=5, iterations=4, subswarms=20)
     _, states = run_states(scenario)
     assert states[0].subswarm.tolist() == [0, 1, 2, 3, 4]
+
+
+def test_snapshots_stay_read_only_even_for_an_observer_that_tries_to_unlock_them():
+    _, states = run_states(load_scenario(SCENARIOS / "one_obstacle.yaml").with_pso(particles=6, iterations=2))
+    # The next step reads them, other observers read them, the island layout is shared by runs.
+    for state in (states[0], states[-1]):
+        for array in (state.positions, state.velocities, state.costs, state.pbest_positions,
+                      state.pbest_costs, state.pbest_lengths, state.subswarm):
+            with pytest.raises(ValueError):
+                array.setflags(write=True)
+
+
+def test_a_sub_swarm_whose_costs_are_all_infinite_is_led_by_its_own_first_particle():
+    costs = np.array([1.0, np.inf, 3.0, np.inf, 0.5, np.inf])
+    islands = np.arange(6) % 2  # particles 1, 3 and 5 form sub-swarm 1
+    shared_layout = pso._islands(6, 2)
+    assert pso._leaders(islands, costs, 2).tolist() == [4, 1]  # the general path
+    assert pso._leaders(shared_layout, costs, 2).tolist() == [4, 1]  # the reshape shortcut
+
+
+def test_a_run_does_not_depend_on_what_ran_before_it_in_the_process():
+    # A world whose box starts at -0.0 (clearance -0.0) clips waypoints to -0.0; cached clamp
+    # limits of an earlier box at +0.0 must not be taken for it.
+    data = yaml.safe_load((SCENARIOS / "three_obstacles.yaml").read_text())
+
+    def positions(clearance: float) -> np.ndarray:
+        scenario = parse_scenario(dict(data, robot={"clearance": clearance})).with_pso(
+            iterations=30, velocity_clamp=0.5, particles=40)
+        return np.stack([s.positions for s in run_states(scenario)[1]])
+
+    positive = positions(0.0)
+    negative = positions(-0.0)
+    assert np.array_equal(positive, negative)  # the same values ...
+    assert np.signbit(negative[negative == 0]).any() and not np.signbit(positive[positive == 0]).any()  # ... bits of their own

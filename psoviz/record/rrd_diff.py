@@ -127,9 +127,6 @@ def _compare_outcome(report: DiffReport, a: dict[str, Any], b: dict[str, Any], s
         report.fields.setdefault(f"{schema.RUN_STATUS} {name}", FieldStats()).add(None, abs_diff, rel_diff)
 
 
-# --- one file ----------------------------------------------------------------------------
-
-
 # --- one entity --------------------------------------------------------------------------
 
 
