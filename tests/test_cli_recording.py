@@ -70,6 +70,29 @@ def test_spawn_without_a_display_is_refused_at_once_and_leaves_no_file(tmp_path,
     assert list(tmp_path.iterdir()) == []
 
 
+def test_spawn_starts_the_viewer_rerun_sdk_installed_and_cuts_its_errors_to_one_line(tmp_path, monkeypatch):
+    # No viewer window can open here: the SDK's spawn is replaced by one that records how it was
+    # called and fails the way it does when no viewer is found (a dozen lines of advice).
+    import rerun
+
+    from psoviz.rerun_binary import rerun_command
+
+    calls = []
+
+    def spawn(**kwargs):
+        calls.append(kwargs)
+        raise RuntimeError("Failed to find Rerun Viewer executable in PATH.\n\n    You can install ...\n    * ...")
+
+    monkeypatch.setenv("DISPLAY", ":0")
+    monkeypatch.setattr(rerun, "spawn", spawn)
+    out = invoke("run", SCENARIOS / "one_obstacle.yaml", *FAST, "--out", tmp_path, "--spawn")
+    assert calls and calls[0]["executable_path"] == rerun_command()[0] and calls[0]["connect"] is False
+    assert out.exit_code == 2
+    assert out.stderr.strip() == ("psoviz: error: cannot start the Rerun recording: "
+                                  "Failed to find Rerun Viewer executable in PATH.")
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_info_describes_a_recording_and_refuses_a_broken_one(tmp_path):
     invoke("run", SCENARIOS / "two_obstacles.yaml", *FAST, "--out", tmp_path, "-q")
     good = invoke("info", tmp_path / "two_obstacles.mcap")

@@ -123,3 +123,19 @@ def test_the_fast_interior_length_agrees_with_plain_liang_barsky_clipping():
     expected = clipped_fraction(a, b, rects, open_interior=True) * np.linalg.norm(b - a, axis=-1)[:, None]
     assert np.allclose(interior_length(a, b, rects), expected, atol=1e-12)
     assert not np.isnan(interior_length(a, b, rects)).any()
+
+
+def test_integer_points_and_one_shared_start_give_what_floats_give():
+    starts, ends = np.array([[0, 0]]), np.array([[10, 10], [3, 5], [0, 10]])  # one start, broadcast
+    floats = np.broadcast_to(starts.astype(float), ends.shape), ends.astype(float)
+    assert np.array_equal(interior_length(starts, ends, CELL.astype(int)), interior_length(*floats, CELL))
+    assert np.array_equal(outside_length(starts, ends, WORLD), outside_length(*floats, WORLD))
+    crossing = interior_length(*floats, CELL) > 0
+    assert np.array_equal(escape_depth(starts, ends, CELL, crossing), escape_depth(*floats, CELL, crossing))
+    inside, outside = path_collision_length(np.array([[0, 0], [5, 5], [9, 9]]), CELL, WORLD)
+    assert inside == pytest.approx(math.sqrt(2)) and outside == 0.0
+
+
+def test_polyline_lengths_count_every_coordinate():
+    assert polyline_length(np.array([[0.0, 0.0, 0.0], [1.0, 2.0, 2.0]])) == 3.0
+    assert polyline_length(np.array([[0, 0], [3, 4]])) == 5.0
