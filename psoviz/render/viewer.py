@@ -224,6 +224,7 @@ class Viewer:
         self._process: _Process | None = None
         self._view_id: str | None = None
         self._starts = 0
+        self._settled = False  # whether a shot has shown all of the recording yet
         self._home: Path | None = Path(tempfile.mkdtemp(prefix="psoviz-render-"))
         try:
             self._blueprint = self._home / f"{view}.rbl"
@@ -293,6 +294,21 @@ class Viewer:
         return _check_iteration(self.info, iteration, self.recording)
 
     def _take(self, iteration: int) -> bytes:
+        if self._settled:
+            return self._screenshot(iteration)
+        # The viewer reports the last iteration as soon as one entity has it, while it may still
+        # be ingesting the other entities' last blocks: the first view is shot until two shots in
+        # a row agree (about 0.1 s each; the same pixels give the same PNG bytes).
+        deadline = time.monotonic() + self.timeout
+        png = self._screenshot(iteration)
+        while True:
+            again = self._screenshot(iteration)
+            if again == png or time.monotonic() > deadline:
+                self._settled = True
+                return again
+            png = again
+
+    def _screenshot(self, iteration: int) -> bytes:
         process = self._process
         if process is None or process.client is None:
             raise RenderError("the viewer is closed")
@@ -311,6 +327,7 @@ class Viewer:
         if self._home is None:
             raise RenderError("the viewer is closed")
         self._starts += 1
+        self._settled = False
         self._window = (self.size[0] + chrome[0], self.size[1] + chrome[1])
         self._process = _Process(
             self._home / f"viewer{self._starts}", self._window, [self.recording, self._blueprint], self.timeout
