@@ -4,8 +4,10 @@ One concept a module:
 
 - :mod:`.info`: what a picture needs to know about a recording (:class:`RecordingInfo`);
 - :mod:`.blueprints`: one blueprint per view, and the 3D camera;
-- :mod:`.viewer`: the headless viewer process (:class:`Viewer`, :func:`check_renderer`),
-  the one module that drives the viewer (STYLE.md, point 12);
+- :mod:`.headless`: the headless viewer process, started, fed and reached with a client
+  (:func:`check_renderer`);
+- :mod:`.viewer`: one view of one recording shot at any iteration (:class:`Viewer`), the
+  one module that decides what the viewer shows (STYLE.md, point 12);
 - :mod:`.figures`: the entry points, :func:`render` (PNGs) and :func:`animate` (GIFs).
 
 Without any Vulkan adapter the viewer cannot render; that becomes :class:`NoAdapterError`,
@@ -25,7 +27,9 @@ from ..errors import NoAdapterError, RenderError
 from .blueprints import VIEWS, blueprint, camera_3d, view_name
 from .figures import animate, frame_iterations, make_gif, render
 from .info import RecordingInfo, read_recording_info
-from .viewer import DEFAULT_SIZE, INSTALL_HINT, MAX_SIZE, Viewer, check_renderer, rerun_command
+from ..rerun_binary import rerun_command
+from .headless import INSTALL_HINT, check_renderer
+from .viewer import DEFAULT_SIZE, MAX_SIZE, Viewer
 
 __all__ = [
     "VIEWS",
