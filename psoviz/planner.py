@@ -73,7 +73,7 @@ class Result:
 
     @property
     def gap_percent(self) -> float:
-        if not self.optimum.reachable or not self.collision_free or self.optimum.length == 0:
+        if not self.optimum.reachable or not self.collision_free:
             return float("nan")
         gap = (self.path_length / self.optimum.length - 1.0) * 100.0
         # Equal lengths summed in another order can differ in the last bits; that is no gap.

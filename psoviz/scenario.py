@@ -123,7 +123,10 @@ class Scenario:
         changes = {k: v for k, v in changes.items() if v is not None}
         if not changes:
             return self
-        return replace(self, pso=replace(self.pso, **changes))
+        scenario = replace(self, pso=replace(self.pso, **changes))
+        if "mode" in changes:  # cells mode asks more of start and goal than the file was checked for
+            _check_geometry(scenario, _Fields(self.source, "", {}, ()))
+        return scenario
 
     def to_dict(self) -> dict[str, Any]:
         """The resolved scenario as plain data (every default filled in)."""

@@ -106,3 +106,11 @@ def test_python_dash_m_psoviz_runs_as_a_real_process(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "psoviz", "run", "missing.yaml"], capture_output=True, text=True,
                          timeout=60, cwd=tmp_path)
     assert bad.returncode == 2 and "Traceback" not in bad.stderr
+
+
+def test_cells_mode_from_the_command_line_checks_start_and_goal_as_the_file_would(tmp_path):
+    scenario = tmp_path / "same_cell.yaml"
+    scenario.write_text("name: same_cell\ngrid: 10\nstart: [0.2, 0.2]\ngoal: [0.8, 0.7]\n")
+    out = invoke("run", str(scenario), "--mode", "cells", "--no-rrd", "--no-mcap")
+    assert out.exit_code == 2
+    assert "same_cell.yaml: goal: expected a cell other than the start's (pso.mode: cells)" in out.stderr
