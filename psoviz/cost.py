@@ -56,13 +56,15 @@ class CostTerms:
 class SwarmCost(Protocol):
     """What the PSO core needs from a cost: paths to show and terms to minimize.
 
-    Costs may also offer ``route(position) -> (P, 2)``, the path the robot
-    drives when it differs from ``paths`` (cells mode), and ``encode(path, K)``,
-    the waypoints that stand for a given path (for ``init: expert``).
+    Costs may also offer ``encode(path, K)``, the waypoints that stand for a given
+    path (for ``init: expert``).
     """
 
     def paths(self, positions: np.ndarray) -> np.ndarray:
         """The polylines ``(n, P, 2)`` that particles ``(n, K, 2)`` stand for."""
+
+    def route(self, position: np.ndarray) -> np.ndarray:
+        """The path ``(P, 2)`` the robot drives for one particle ``(K, 2)`` (cells mode: every cell)."""
 
     def __call__(self, positions: np.ndarray) -> CostTerms:
         """Cost terms of particles ``(n, K, 2)``."""
@@ -84,6 +86,9 @@ class PathCost:
         paths = np.empty((n, k + 2, 2))
         paths[:, 0], paths[:, 1:-1], paths[:, -1] = self.start, positions, self.goal
         return paths
+
+    def route(self, position: np.ndarray) -> np.ndarray:
+        return self.paths(position[None])[0]
 
     def encode(self, path: np.ndarray, waypoints: int) -> np.ndarray:
         """``waypoints`` points ``(K, 2)`` whose path is the polyline ``path`` (e.g. the exact optimum).

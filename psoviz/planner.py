@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import platform
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Protocol, runtime_checkable
 
 import numpy as np
@@ -185,11 +185,11 @@ def plan(
         state = pso.initialize(settings, cost, bounds, scenario.start, scenario.goal, rng, seeds)
         held.install()
         while True:
-            if first_feasible is None and state.gbest_cost == state.gbest_length:  # no penalty: collision-free
+            if first_feasible is None and state.gbest_collision_free:
                 first_feasible = state.iteration
             reason = pso.stop_reason(state, settings)
             if reason is not None:
-                state = replace(state, events=state.events + (f"stop: {reason}",))
+                state = pso.mark_stopped(state, reason)
             held.holding = True
             try:
                 for sink in sinks:
@@ -254,9 +254,7 @@ def _judge(
     seconds: float,
     first_feasible: int | None,
 ) -> Result:
-    route = getattr(cost, "route", None)
-    best = state.gbest_position
-    path = route(best) if route is not None else cost.paths(best[None])[0]
+    path = cost.route(state.gbest_position)
     rects = scenario.obstacle_bounds(inflated=True)
     inside, outside = path_collision_length(path, rects, scenario.free_box())
 
@@ -270,7 +268,7 @@ def _judge(
         # Exactly verified, and free by the cost's own rules too (cells mode forbids cutting
         # a blocked cell's corner, which the continuous check alone would allow).
         collision_free=inside <= CONTACT_TOLERANCE and outside <= CONTACT_TOLERANCE
-        and state.gbest_cost == state.gbest_length,
+        and state.gbest_collision_free,
         collision_length=inside,
         out_of_bounds_length=outside,
         smoothness=path_smoothness(path),

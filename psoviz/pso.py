@@ -28,7 +28,7 @@ snapshot an observer can keep.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property, lru_cache
 
 import numpy as np
@@ -36,12 +36,13 @@ import numpy as np
 from .cost import CostTerms, SwarmCost
 from .scenario import PSOSettings
 
-__all__ = ["SwarmState", "initialize", "step", "stop_reason"]
+__all__ = ["SwarmState", "initialize", "mark_stopped", "step", "stop_reason"]
 
 # Initialization, not tuned per scenario (see _random_paths):
 ONE_VIA_SHARE = 0.5  # share of particles detouring through one via point; the others through two
 WAYPOINT_JITTER = 0.5  # spacing jitter of waypoints along a detour, in units of the even spacing
 INITIAL_SPEED = 0.1  # initial velocities are uniform within this fraction of v_max
+_STOP_EVENT = "stop: "  # the event of a run's last state: "stop: <reason>"
 
 
 def _frozen(array: np.ndarray) -> np.ndarray:
@@ -92,6 +93,16 @@ class SwarmState:
     @property
     def gbest_length(self) -> float:
         return float(self.pbest_lengths[self.gbest_index])
+
+    @property
+    def gbest_collision_free(self) -> bool:
+        """cost = length + collision + bounds: equal exactly when both penalties are 0."""
+        return self.gbest_cost == self.gbest_length
+
+    @property
+    def is_last(self) -> bool:
+        """Whether the run stops after this state (see :func:`mark_stopped`)."""
+        return any(event.startswith(_STOP_EVENT) for event in self.events)
 
     @cached_property
     def metrics(self) -> dict[str, float]:
@@ -345,6 +356,11 @@ def step(
         inertia=omega, rho=rho, successes=successes, failures=failures, stall=stall,
         events=tuple(events), subswarm=subswarm,
     )
+
+
+def mark_stopped(state: SwarmState, reason: str) -> SwarmState:
+    """The run's last state: ``state`` with the event ``stop: <reason>`` (see ``is_last``)."""
+    return replace(state, events=state.events + (f"{_STOP_EVENT}{reason}",))
 
 
 def stop_reason(state: SwarmState, settings: PSOSettings) -> str | None:

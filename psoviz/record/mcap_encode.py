@@ -209,8 +209,7 @@ class Encoders:
             position=state.gbest_position.ravel().tolist(),
             cost=state.gbest_cost, length=state.gbest_length, rho=float(state.rho),
             path=np.asarray(path, float).ravel().tolist(),
-            # cost = length + collision + bounds, so the two are equal exactly when both penalties are 0
-            collision_free=bool(state.pbest_costs[tau] == state.pbest_lengths[tau]),
+            collision_free=state.gbest_collision_free,
             inertia=float(state.inertia), successes=state.successes, failures=state.failures, stall=state.stall,
         ).SerializeToString()
 

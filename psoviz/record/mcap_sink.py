@@ -83,7 +83,8 @@ class McapRecorder:
         self._last_swarm: int | None = None  # last iteration written to /psoviz/swarm
         self._swarm_messages = 0
         self._last_leader: tuple[int, float] | None = None  # (gbest index, gbest cost) last drawn
-        self._route: Any = None
+        self._gbest_path: Any = None  # its route: a personal best moves only when its cost falls
+        self._cost: Any = None
         self._interrupts = HeldInterrupts()
 
     # --- the observer protocol ---------------------------------------------------
@@ -98,9 +99,7 @@ class McapRecorder:
         except OSError as exc:
             raise RecordingError(f"cannot write recording {self.path}: {_reason(exc)}") from None
         self._enc = enc
-        cost = run.cost
-        route = getattr(cost, "route", None)
-        self._route = route if route is not None else (lambda position: cost.paths(position[None])[0])
+        self._cost = run.cost
         self._extent = max(run.scenario.width, run.scenario.height)
         self._thickness = self._extent * 0.006
         try:
@@ -139,8 +138,7 @@ class McapRecorder:
             raise
 
     def write(self, state: SwarmState) -> None:
-        last = any(e.startswith("stop:") for e in state.events)
-        self._write(state, whole=last or state.iteration % self.record_every == 0)
+        self._write(state, whole=state.is_last or state.iteration % self.record_every == 0)
 
     def _write(self, state: SwarmState, whole: bool) -> None:
         """One iteration's messages; ``whole`` adds the per-particle topics."""
@@ -152,11 +150,14 @@ class McapRecorder:
         if whole:
             messages.append((S.TOPIC_SWARM, enc.swarm_parts(state)))
             messages.append((S.TOPIC_POINTS, enc.points_parts(state)))
-        path = self._route(state.gbest_position)
+        leader = (state.gbest_index, state.gbest_cost)
+        changed = leader != self._last_leader
+        if changed:
+            self._gbest_path = self._cost.route(state.gbest_position)
+        path = self._gbest_path
         messages.append((S.TOPIC_GBEST, enc.gbest(state, path)))
         messages.append((S.TOPIC_METRICS, enc.metrics(state)))
-        leader = (state.gbest_index, state.gbest_cost)
-        if leader != self._last_leader:
+        if changed:
             messages.append((S.TOPIC_SCENE_GBEST, enc.gbest_scene(i, path, self._thickness)))
             messages.append((S.TOPIC_SCENE_GBEST_POINTS, enc.gbest_points(i, path, self._extent)))
         for event in state.events:

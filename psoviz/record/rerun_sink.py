@@ -238,8 +238,7 @@ class RerunRecorder:
             raise RecordingError("RerunRecorder.write called before open or after close")
         self._events.extend((state.iteration, text, _event_level(text)) for text in state.events)
         self._append_series(state)
-        last = any(text.startswith("stop: ") for text in state.events)
-        if last or self._last_swarm is None or state.iteration % self.record_every == 0:
+        if state.is_last or state.iteration % self.record_every == 0:
             self._append_swarm(state)
 
     def flush(self) -> None:
