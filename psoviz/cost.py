@@ -120,12 +120,13 @@ class PathCost:
     def __call__(self, positions: np.ndarray) -> CostTerms:
         paths = self.paths(positions)
         a, b = paths[:, :-1], paths[:, 1:]
-        inside = interior_length(a, b, self.rects)  # (n, K+1, M)
+        lengths = segment_lengths(paths)  # (n, K+1)
+        inside = interior_length(a, b, self.rects, lengths)  # (n, K+1, M)
         depth = escape_depth(a, b, self.rects, inside > CONTACT_TOLERANCE)
         inside, depth = inside.sum(axis=(-1, -2)), depth.sum(axis=(-1, -2))
         outside = outside_length(a, b, self.box).sum(axis=-1)
         return CostTerms(
-            length=segment_lengths(paths).sum(axis=-1),
+            length=lengths.sum(axis=-1),
             collision=self._violation(inside, inside + depth),
             bounds=self._violation(outside, outside),
         )

@@ -118,7 +118,7 @@ def clipped_fraction(
 _BLOCK_PAIRS = 3072
 
 
-def interior_length(a: np.ndarray, b: np.ndarray, rects: np.ndarray) -> np.ndarray:
+def interior_length(a: np.ndarray, b: np.ndarray, rects: np.ndarray, lengths: np.ndarray | None = None) -> np.ndarray:
     """Length of each segment inside the open interior of each rectangle: ``(..., M)``.
 
     The hot path of the cost: per axis, the parameters where the segment
@@ -129,13 +129,18 @@ def interior_length(a: np.ndarray, b: np.ndarray, rects: np.ndarray) -> np.ndarr
 
     Worked out rectangle-major, ``(M, segments)`` (see ``_coordinates``), in blocks of
     segments: elementwise the same operations in the same order as segment by segment.
+    ``lengths``: the segments' lengths ``(...)`` when the caller has them already (the cost
+    does, from :func:`segment_lengths`: the same values).
     """
     a, b = _segments(a, b)
     rects = _inexact(rects)
     origin = _coordinates(a)  # (axis, ...)
     d = _coordinates(b) - origin
-    squares = d * d
-    length = np.sqrt(squares[0] + squares[1])
+    if lengths is None:
+        squares = d * d
+        length = np.sqrt(squares[0] + squares[1])
+    else:
+        length = np.asarray(lengths)
     m = rects.shape[0]
     out = np.empty(length.shape + (m,), dtype=np.result_type(length, rects))
     if m == 0:
