@@ -176,27 +176,17 @@ def _subswarms(settings: PSOSettings) -> int:
     return max(1, min(settings.subswarms, settings.particles))
 
 
-@lru_cache(maxsize=16)
-def _islands(particles: int, count: int) -> np.ndarray:
-    """The sub-swarm of each particle, ``i mod count``: one shared read-only array per layout.
+def _leaders(pbest_costs: np.ndarray, count: int) -> np.ndarray:
+    """Index of the best personal best of each sub-swarm: ``(count,)``, the first particle on a tie.
 
-    States made here hold this very array, so ``_leaders`` recognizes the layout by identity.
+    Particle i is in sub-swarm ``i mod count`` (see :func:`initialize`): laid out in rows of
+    ``count`` (the last one padded with +inf), the sub-swarms are the columns.
     """
-    return _frozen(np.arange(particles) % count)
-
-
-def _leaders(subswarm: np.ndarray, pbest_costs: np.ndarray, count: int) -> np.ndarray:
-    """Index of the best personal best of each sub-swarm: ``(count,)``, the first particle on a tie."""
-    n = len(subswarm)
-    if n % count == 0 and subswarm is _islands(n, count):
-        # Particle i is in sub-swarm i mod count: the sub-swarms are the columns of this view.
-        return pbest_costs.reshape(-1, count).argmin(axis=0) * count + np.arange(count)
-    members = subswarm[None, :] == np.arange(count)[:, None]  # (count, n)
-    leaders = np.where(members, pbest_costs[None, :], np.inf).argmin(axis=1)
-    # A sub-swarm whose every cost is +inf ties with the other sub-swarms' particles: its first one.
-    strays = ~members[np.arange(count), leaders]
-    leaders[strays] = members[strays].argmax(axis=1)
-    return leaders
+    rows = -(-len(pbest_costs) // count)
+    padding = rows * count - len(pbest_costs)
+    if padding:
+        pbest_costs = np.concatenate([pbest_costs, np.full(padding, np.inf)])
+    return pbest_costs.reshape(rows, count).argmin(axis=0) * count + np.arange(count)
 
 
 def _random_paths(settings: PSOSettings, start: np.ndarray, goal: np.ndarray, bounds: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -249,7 +239,7 @@ def initialize(
         gbest_index=gbest,
         inertia=settings.inertia(0), rho=settings.rho * float(_extent(bounds).max()),
         successes=0, failures=0, stall=0, events=(f"initial gbest: particle {gbest}, cost {costs[gbest]:.6g}",),
-        subswarm=_islands(settings.particles, _subswarms(settings)),
+        subswarm=np.arange(settings.particles) % _subswarms(settings),
     )
 
 
@@ -283,7 +273,7 @@ def step(
     velocities += r1
     # Each particle follows the best of its own sub-swarm; with one sub-swarm that is gbest (2).
     if count > 1:
-        followed = _leaders(subswarm, state.pbest_costs, count)[subswarm]
+        followed = _leaders(state.pbest_costs, count)[subswarm]
         social = pbest.take(followed, axis=0, out=gap, mode="clip")  # "clip": no buffer; all are valid
     else:
         social = pbest[tau]
@@ -336,7 +326,7 @@ def step(
             events.append(f"perturbation failed {failures} times: rho halved to {rho:.3g}")
     stall = 0 if old_best - new_best > settings.epsilon else state.stall + 1
     if count > 1 and state.iteration + 1 >= settings.merge_iteration:
-        bests = ", ".join(f"{pbest_costs[i]:.6g}" for i in _leaders(subswarm, pbest_costs, count))
+        bests = ", ".join(f"{pbest_costs[i]:.6g}" for i in _leaders(pbest_costs, count))
         events.append(f"merge: {count} sub-swarms join one gbest swarm (their bests {bests})")
         if settings.merge_share:
             # The other sub-swarms take the global best as their personal best: pbest costs only fall.
@@ -345,7 +335,7 @@ def step(
             pbest_costs = np.where(losers, pbest_costs[new_tau], pbest_costs)
             pbest_lengths = np.where(losers, pbest_lengths[new_tau], pbest_lengths)
             events.append(f"merge: {int(losers.sum())} particles take the global best as their personal best")
-        subswarm = _islands(len(subswarm), 1)
+        subswarm = np.zeros_like(subswarm)
         stall = 0
     if stall == settings.patience:
         events.append(f"stagnation: no improvement above {settings.epsilon:g} for {stall} iterations")

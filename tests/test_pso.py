@@ -191,11 +191,9 @@ def test_snapshots_stay_read_only_even_for_an_observer_that_tries_to_unlock_them
 
 
 def test_a_sub_swarm_whose_costs_are_all_infinite_is_led_by_its_own_first_particle():
-    costs = np.array([1.0, np.inf, 3.0, np.inf, 0.5, np.inf])
-    islands = np.arange(6) % 2  # particles 1, 3 and 5 form sub-swarm 1
-    shared_layout = pso._islands(6, 2)
-    assert pso._leaders(islands, costs, 2).tolist() == [4, 1]  # the general path
-    assert pso._leaders(shared_layout, costs, 2).tolist() == [4, 1]  # the reshape shortcut
+    costs = np.array([1.0, np.inf, 3.0, np.inf, 0.5, np.inf])  # sub-swarm 1: particles 1, 3 and 5
+    assert pso._leaders(costs, 2).tolist() == [4, 1]
+    assert pso._leaders(costs[:5], 2).tolist() == [4, 1]  # sub-swarms of unequal size
 
 
 def test_a_run_does_not_depend_on_what_ran_before_it_in_the_process():
