@@ -217,15 +217,6 @@ def test_the_hand_encoded_gbest_scene_update_is_what_protobuf_itself_writes():
                 assert encoders.gbest_scene(iteration, path, thickness) == update.SerializeToString()
 
 
-def test_the_gbest_dots_are_the_generic_dotted_cloud_of_the_gbest_path():
-    encoders = mcap_encode.Encoders.load()
-    rng = np.random.default_rng(4)
-    for path in (rng.random((10, 2)) * 10, np.array([[0.5, 0.5], [0.5, 0.5]]), rng.random((50, 2)) * 100):
-        for extent in (1.0, 10.0, 100.0):
-            generic = encoders._dots_message(7, [(path, mcap_encode._GBEST_RGBA)], extent / 120)
-            assert encoders.gbest_points(7, path, extent) == generic
-
-
 def test_recorded_metrics_are_numpys_mean_median_and_norm_bit_for_bit(recorded):
     path, states, _ = recorded
     for (_, m), state in zip(plain_messages(path, S.TOPIC_METRICS), states):

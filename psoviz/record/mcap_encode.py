@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import functools
 import json
-import math
 import struct
 from typing import TYPE_CHECKING, Any
 
@@ -304,7 +303,7 @@ class Encoders:
         step = max(s.width, s.height) / 250
         lines = [(_box(0.0, 0.0, s.width, s.height), _BORDER_RGBA)]
         lines += [(_box(*rect), _OBSTACLE_RGBA) for rect in s.obstacle_bounds(inflated=False)]
-        if len(run.optimum.path) and math.isfinite(run.optimum.length):
+        if run.optimum.reachable:
             lines.append((np.asarray(run.optimum.path, float), _OPTIMUM_RGBA))
         arm = step * 4
         for (x, y), rgba in ((s.start, _START_RGBA), (s.goal, _GOAL_RGBA)):
@@ -312,23 +311,8 @@ class Encoders:
         return self._dots_message(0, lines, step)
 
     def gbest_points(self, iteration: int, path: np.ndarray, extent: float) -> bytes:
-        """The global best's path as dots (for Rerun), whenever it changes: what
-        ``_dots_message(iteration, [(path, _GBEST_RGBA)], extent / 120)`` writes, in fewer steps."""
-        corners = np.asarray(path, float)
-        legs = np.diff(corners, axis=0)
-        along = np.empty(len(corners))
-        along[0] = 0.0
-        np.cumsum(np.hypot(legs[:, 0], legs[:, 1]), out=along[1:])
-        at = np.linspace(0.0, along[-1], max(int(np.ceil(along[-1] / (extent / 120))), 1) + 1)
-        words = np.empty((len(at), 6), dtype="<u4")
-        floats = words.view("<f4")
-        floats[:, 0] = np.interp(at, along, corners[:, 0])
-        floats[:, 1] = np.interp(at, along, corners[:, 1])
-        floats[:, 2] = 0.0
-        floats[:, 3] = np.nan  # no cost; particle 0
-        words[:, 4] = 0
-        words[:, 5] = _GBEST_RGBA
-        return self._cloud_message(iteration, words)
+        """The global best's path as dots (for Rerun), whenever it changes."""
+        return self._dots_message(iteration, [(np.asarray(path, float), _GBEST_RGBA)], extent / 120)
 
     def _entity(self, entity_id: str, iteration: int) -> Any:
         entity = self.fg["SceneEntity"](frame_id=S.SCENE_FRAME, id=entity_id)
@@ -374,7 +358,7 @@ class Encoders:
             sphere.size.x = sphere.size.y = sphere.size.z = extent * 0.03
             entity.spheres.append(sphere)
             update.entities.append(entity)
-        if len(run.optimum.path) and math.isfinite(run.optimum.length):
+        if run.optimum.reachable:
             entity = self._entity("world/optimum", 0)
             entity.lines.append(self._line(run.optimum.path, (0.24, 0.78, 0.35, 0.9), thin * 1.5))
             update.entities.append(entity)
