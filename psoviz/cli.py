@@ -175,9 +175,7 @@ def run(
     files = [r.path for r in recorders if getattr(r, "path", None) is not None]
     figures: list[Path] = []
     if render_figures and not result.interrupted:
-        rrd = next((f for f in files if f.suffix == ".rrd"), None)
-        if rrd is None:
-            raise click.UsageError("--render needs the Rerun recording (drop --no-rrd)")
+        rrd = next(f for f in files if f.suffix == ".rrd")  # --render with --no-rrd was refused above
         from .render import render
 
         figures = render(rrd, out_dir / f"{problem.name}-figures")

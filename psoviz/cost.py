@@ -49,9 +49,6 @@ class CostTerms:
     def as_dict(self) -> dict[str, np.ndarray]:
         return {name: getattr(self, name) for name in self.names()}
 
-    def take(self, index: np.ndarray | int) -> "CostTerms":
-        return CostTerms(**{k: v[index] for k, v in self.as_dict().items()})
-
 
 class SwarmCost(Protocol):
     """What the PSO core needs from a cost: paths to show and terms to minimize.

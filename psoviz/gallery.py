@@ -74,7 +74,6 @@ class GalleryEntry:
     seed: int
     path_length: float
     optimal_length: float
-    optimum_method: str
     gap_percent: float  # NaN when the path collides
     collision_free: bool
     images: dict[str, Path]  # view -> PNG
@@ -216,7 +215,7 @@ def build_gallery(
                 paper=PAPER[name], description=scenario.description, particles=scenario.pso.particles,
                 waypoints=scenario.pso.waypoints, iterations=result.iterations, stop_reason=result.stop_reason,
                 seed=result.seed, path_length=result.path_length, optimal_length=result.optimal_length,
-                optimum_method=result.optimum.method, gap_percent=result.gap_percent,
+                gap_percent=result.gap_percent,
                 collision_free=result.collision_free, images=images, plan_seconds=t1 - t0, render_seconds=t2 - t1,
             )
             entries.append(entry)

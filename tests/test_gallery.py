@@ -137,7 +137,7 @@ def _entry(**changes) -> GalleryEntry:
     fields = dict(
         paper=PAPER["three_obstacles"], description="three cells", particles=100, waypoints=8, iterations=300,
         stop_reason="iteration limit", seed=0, path_length=12.8515, optimal_length=12.845,
-        optimum_method="visibility graph", gap_percent=0.0506, collision_free=True, images={}, plan_seconds=0.4, render_seconds=2.5,
+        gap_percent=0.0506, collision_free=True, images={}, plan_seconds=0.4, render_seconds=2.5,
     )
     fields.update(changes)
     return GalleryEntry(**fields)
