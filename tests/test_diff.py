@@ -66,6 +66,12 @@ def runs(tmp_path_factory: pytest.TempPathFactory, optimum: psoviz.Optimum) -> d
     return {"folder": folder, "base": folder / "base.mcap", "again": folder / "again.mcap", "states": states}
 
 
+@pytest.fixture(scope="module")
+def four_ulps(runs: dict[str, Any], optimum: psoviz.Optimum) -> Path:
+    """The baseline with one velocity 4 ulps larger at iteration AT."""
+    return nudged(runs, optimum, "four_ulps", ulps(4))
+
+
 def nudged(runs: dict[str, Any], optimum: psoviz.Optimum, name: str, change: Callable[[float], float],
            index: tuple[int, int, int] = (PARTICLE, WAYPOINT, AXIS)) -> Path:
     path = runs["folder"] / f"{name}.mcap"
@@ -104,9 +110,8 @@ def test_identical_runs_compare_equal_and_byte_identical(runs: dict[str, Any]) -
     assert result.exit_code == 0, result.output
 
 
-def test_the_diff_finds_one_changed_float_in_one_particle_at_one_iteration_and_names_it(runs, optimum) -> None:
-    path = nudged(runs, optimum, "four_ulps", ulps(4))
-    report = diff_recordings(runs["base"], path, rtol=0.0, atol=0.0)
+def test_the_diff_finds_one_changed_float_in_one_particle_at_one_iteration_and_names_it(runs, four_ulps) -> None:
+    report = diff_recordings(runs["base"], four_ulps, rtol=0.0, atol=0.0)
     first = report.first
     assert not report.equal and first is not None
     assert (first.topic, first.iteration, first.particle, first.field) == (S.TOPIC_SWARM, AT, PARTICLE, f"velocities[{WAYPOINT}].y")
@@ -119,8 +124,8 @@ def test_the_diff_finds_one_changed_float_in_one_particle_at_one_iteration_and_n
     assert set(report.fields) <= {f"{S.TOPIC_SWARM} velocities", f"{S.TOPIC_METRICS} mean_speed"}
 
 
-def test_a_few_ulps_are_inside_the_default_tolerances(runs, optimum) -> None:
-    report = diff_recordings(runs["base"], runs["folder"] / "four_ulps.mcap")
+def test_a_few_ulps_are_inside_the_default_tolerances(runs, four_ulps) -> None:
+    report = diff_recordings(runs["base"], four_ulps)
     assert report.equal, report.text()
     assert report.messages_identical < report.messages_compared  # decoded and compared, not skipped
 
@@ -161,8 +166,8 @@ def test_a_changed_c1_first_diverges_at_iteration_2_because_c1_weighs_pbest_minu
     assert stats.first == 2 and stats.last == ITERATIONS and stats.iterations_differing == ITERATIONS - 1
 
 
-def test_json_output_is_one_object_with_the_first_divergence_and_the_field_statistics(runs, optimum) -> None:
-    result = cli("--json", runs["base"], runs["folder"] / "four_ulps.mcap", "--rtol", "0", "--atol", "0")
+def test_json_output_is_one_object_with_the_first_divergence_and_the_field_statistics(runs, four_ulps) -> None:
+    result = cli("--json", runs["base"], four_ulps, "--rtol", "0", "--atol", "0")
     assert result.exit_code == 1
     data = json.loads(result.output)
     assert data["equal"] is False and data["kind"] == "mcap"
@@ -208,7 +213,7 @@ def test_the_fast_decoder_reads_what_the_standard_protobuf_decoder_reads(runs) -
             if isinstance(x[name], np.ndarray):
                 assert x[name].dtype == y[name].dtype and np.array_equal(x[name], y[name], equal_nan=True), name
             else:
-                assert type(x[name]) is type(y[name]) and (x[name] == y[name] or x[name] != x[name]), name
+                assert type(x[name]) is type(y[name]) and (x[name] == y[name] or (x[name] != x[name] and y[name] != y[name])), name
 
 
 # --- tolerances at their boundaries --------------------------------------------------------
@@ -316,10 +321,10 @@ def test_an_mcap_and_an_rrd_cannot_be_compared(tmp_path, runs) -> None:
 # --- the pytest helper ---------------------------------------------------------------------
 
 
-def test_assert_recordings_match_fails_with_the_diff_report_as_its_message(runs, optimum) -> None:
+def test_assert_recordings_match_fails_with_the_diff_report_as_its_message(runs, four_ulps) -> None:
     assert assert_recordings_match(runs["base"], runs["again"]).equal
     with pytest.raises(AssertionError) as failure:
-        assert_recordings_match(runs["base"], runs["folder"] / "four_ulps.mcap", rtol=0, atol=0, hint="regenerate: make it")
+        assert_recordings_match(runs["base"], four_ulps, rtol=0, atol=0, hint="regenerate: make it")
     message = str(failure.value)
     assert "first divergence: iteration 37, particle 12" in message and message.endswith("regenerate: make it")
 

@@ -201,6 +201,8 @@ def test_a_missing_vulkan_adapter_is_a_render_error_that_says_what_to_install(
         assert "apt-get install mesa-vulkan-drivers" in str(exc)
         assert isinstance(exc, RenderError) and isinstance(exc, psoviz.PsovizError) and exc.exit_code == 2
     else:
+        if os.environ.get("PSOVIZ_REQUIRE_RENDER") == "1":  # CI knows its machine: no silent pass there
+            pytest.fail("the viewer rendered without any Vulkan driver: the no-adapter path went untested")
         pytest.skip("the viewer renders without any Vulkan driver here (another backend)")
 
 

@@ -39,9 +39,12 @@ def test_a_local_dask_cluster_gives_the_same_rows():
 
 
 def test_the_summary_has_one_row_per_scenario_and_population():
-    table = summarize(sweep(jobs(), workers=1))
+    rows = sweep(jobs(), workers=1)
+    table = summarize(rows)
     assert [(r["scenario"], r["particles"], r["runs"]) for r in table] == [("one_obstacle", 10, 3), ("one_obstacle", 5, 3)]
-    assert all(0 <= r["success_rate"] <= 1 for r in table)
+    for summary in table:
+        free = [row["collision_free"] for row in rows if row["particles"] == summary["particles"]]
+        assert summary["collision_free"] == sum(free) and summary["success_rate"] == sum(free) / len(free)
 
 
 @pytest.mark.parametrize("text, seeds", [("0-3", [0, 1, 2, 3]), ("1,5,9", [1, 5, 9]), ("0-1,7", [0, 1, 7])])
