@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import shutil
 import subprocess
 import sys
@@ -107,11 +108,12 @@ def sensitivity(directory: Path) -> None:
                         high = middle
                     else:
                         low = middle + 1
-                passing = decades[low] if low < len(decades) else 1.0
+                passing = decades[low] if low < len(decades) else math.inf  # none of the decades did
                 needed = max(needed, passing)
                 equal += diff_recordings(base, changed).equal
             label = delta if isinstance(delta, str) else f"{delta:g}"
-            print(f"  {label:>8} {iterations:>10}  {needed:>26.0e}  {worst_abs:>12.2g}  "
+            shown = f"> {decades[-1]:.0e}" if math.isinf(needed) else f"{needed:.0e}"
+            print(f"  {label:>8} {iterations:>10}  {shown:>26}  {worst_abs:>12.2g}  "
                   f"{f'{worst_rel:.2g} ({where})':52} {equal}/4 equal")
 
 

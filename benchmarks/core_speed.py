@@ -4,7 +4,9 @@
     python benchmarks/core_speed.py --quick    # fewer repetitions
 
 No recorders: this is the bare ``psoviz.plan`` loop. Worlds are 100 x 100 with
-3 or 30 unit-square obstacles at fixed pseudo-random places (seed 1).
+3 or 30 obstacles of 4 x 4 at fixed pseudo-random places (seed 1). Cost evaluations
+are timed on waypoints drawn uniformly over the world (a spread-out swarm: the costly
+case for the collision terms), the growth table on 30-iteration runs.
 """
 
 from __future__ import annotations
