@@ -3,8 +3,9 @@
     python benchmarks/quality.py                      # every shipped scenario, 20 seeds
     python benchmarks/quality.py trap big_grid --seeds 5 --set velocity_clamp=0.1
 
-Prints one row per scenario; the targets of the core issue are checked in the
-last column (paper environments: 20/20 collision-free and median gap <= 0.1 %;
+Prints one row per scenario: runs collision-free, runs at the optimum (gap below
+1e-7 %; in cells mode the optimum is the grid's), median and worst gap, the median
+iteration count; the targets of the core issue are checked in the last column (paper environments: 20/20 collision-free and median gap <= 0.1 %;
 stress scenarios: >= 90 % collision-free and median gap <= 2 %).
 """
 
@@ -38,7 +39,7 @@ def measure(name: str, seeds: range, overrides: dict) -> dict:
     gaps = np.array([r.gap_percent if r.collision_free else np.inf for r in results])
     free = sum(r.collision_free for r in results)
     return {
-        "name": name, "free": free, "runs": len(results), "median": float(np.median(gaps)),
+        "name": name, "free": free, "runs": len(results), "at_optimum": int(np.sum(gaps < 1e-7)), "median": float(np.median(gaps)),
         "worst": float(np.max(gaps)), "optimum": optimum.length, "seconds": seconds,
         "iterations": float(np.median([r.iterations for r in results])),
     }
@@ -52,7 +53,7 @@ def main() -> None:
     args = parser.parse_args()
     names = args.scenarios or sorted(p.stem for p in (ROOT / "scenarios").glob("*.yaml"))
     overrides = dict(parse_override(t) for t in args.set)
-    print(f"{'scenario':18} {'free':>7} {'median gap':>11} {'worst gap':>10} {'optimum':>9} {'iters':>6} {'s/run':>6}  target")
+    print(f"{'scenario':18} {'free':>7} {'at opt':>6} {'median gap':>11} {'worst gap':>10} {'optimum':>9} {'iters':>6} {'s/run':>6}  target")
     for name in names:
         row = measure(name, range(args.seeds), overrides)
         if name in PAPER:
@@ -60,7 +61,7 @@ def main() -> None:
         else:
             met = row["free"] >= 0.9 * row["runs"] and row["median"] <= 2.0
         print(
-            f"{name:18} {row['free']:>3}/{row['runs']:<3} {row['median']:>10.3f}% {row['worst']:>9.3f}% "
+            f"{name:18} {row['free']:>3}/{row['runs']:<3} {row['at_optimum']:>6} {row['median']:>10.3f}% {row['worst']:>9.3f}% "
             f"{row['optimum']:>9.3f} {row['iterations']:>6.0f} {row['seconds']:>6.2f}  {'met' if met else 'NOT MET'}"
         )
 

@@ -151,6 +151,32 @@ def test_a_failed_run_leaves_no_file(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_a_file_cut_off_by_a_killed_process_can_still_be_inspected_and_rendered(tmp_path):
+    # What a SIGKILL leaves: the temporary file of an open stream, written so far, with no footer.
+    from psoviz.render.info import read_recording_info
+
+    class CopyMidRun:
+        def __init__(self, recorder):
+            self.recorder = recorder
+
+        def open(self, run):
+            pass
+
+        def write(self, state):
+            if state.iteration == 10:
+                self.recorder.flush()
+                (tmp_path / "killed.rrd").write_bytes(self.recorder.partial_path.read_bytes())
+
+        def close(self, result):
+            pass
+
+    recorder = RerunRecorder(tmp_path / "run.rrd")
+    psoviz.plan(small_scenario(), observers=[recorder, CopyMidRun(recorder)])
+    info = read_recording_info(tmp_path / "killed.rrd")
+    assert info.first_iteration == 0 and 0 < info.last_iteration <= 10
+    assert rrd_info(tmp_path / "killed.rrd")["status"] == schema.STATUS_INCOMPLETE
+
+
 def test_an_interrupted_run_leaves_a_readable_file_marked_interrupted(tmp_path):
     path = tmp_path / "stopped.rrd"
     states: list = []

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..errors import RecordingError
 from . import schema
-from .rrd_read import _first_line  # one wording for Rerun reader errors
+from .rrd_read import _fail as failure, _first_line, open_rrd  # one wording for Rerun reader errors
 
 __all__ = ["METADATA_FIELDS", "RrdColumns", "aligned", "failure"]
 
@@ -30,35 +30,16 @@ __all__ = ["METADATA_FIELDS", "RrdColumns", "aligned", "failure"]
 METADATA_FIELDS = ("scenario", "seed", "particles", "waypoints", "record_every", "psoviz_version")
 
 
-def failure(path: Path, what: str) -> RecordingError:
-    return RecordingError(f"{path}: {what}")
-
-
 class RrdColumns:
     """One ``.rrd``: its status, scenario, temporal entities, and their rows on demand."""
 
     def __init__(self, path: Path):
-        if not path.exists():
-            raise failure(path, "no such file")
-        if path.is_dir():
-            raise failure(path, "is a directory, expected a .rrd recording")
-        import rerun as rr
-
         self.path = path
+        _, self._store = open_rrd(path)
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                reader = rr.chunk.RrdReader(path)
-                if not reader.recordings():
-                    raise failure(path, "holds no Rerun recording (only blueprints?)")
-                try:
-                    self._store: Any = reader.store()  # manifest only; chunks load on demand
-                    columns = list(self._store.schema().component_columns())
-                except Exception:  # noqa: BLE001 - no footer (a killed run): read it all
-                    self._store = reader.stream().collect()
-                    columns = list(self._store.schema().component_columns())
-        except RecordingError:
-            raise
+                columns = list(self._store.schema().component_columns())
         except Exception as exc:  # noqa: BLE001 - the reader raises RuntimeError/ValueError with its reason
             raise failure(path, f"not a readable Rerun recording ({_first_line(exc)})") from None
         self.entities: dict[str, list[str]] = {}  # entity (no leading /) -> temporal components

@@ -60,6 +60,23 @@ def _reader(path: str | Path) -> Any:
     return reader
 
 
+def open_rrd(path: str | Path) -> tuple[Any, Any]:
+    """A checked reader of ``path`` and its first recording's store: the manifest (chunks load on
+    demand), or everything read for a file with no footer (a run that was killed)."""
+    reader = _reader(path)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                store = reader.store()
+                store.schema()
+            except Exception:  # noqa: BLE001 - no footer, no manifest: read it all
+                store = reader.stream().collect()
+    except Exception as exc:  # noqa: BLE001
+        raise _fail(Path(path), f"not a readable Rerun recording ({_first_line(exc)})") from None
+    return reader, store
+
+
 def _first_line(exc: BaseException) -> str:
     text = str(exc).strip().splitlines()
     message = text[0] if text else type(exc).__name__

@@ -33,20 +33,14 @@ def read_recording_info(recording: str | Path) -> RecordingInfo:
     from the map border (``schema.MAP_BORDER``). Raises
     :class:`~psoviz.errors.RecordingError` for a file that is not a psoviz recording.
     """
-    import rerun as rr
+    from ..record.rrd_read import open_rrd
 
     path = Path(recording)
     if not path.is_file():
         raise RecordingError(f"{path}: no such recording")
-    try:
-        reader = rr.chunk.RrdReader(str(path))
-        stores = reader.recordings()
-        summary = reader.store().summary()
-    except Exception as exc:  # noqa: BLE001 - the SDK raises several kinds for a bad file
-        raise RecordingError(f"{path}: not a readable Rerun recording ({exc})") from exc
-    if not stores:
-        raise RecordingError(f"{path}: holds no recording (a blueprint file?)")
-    store = stores[0]
+    reader, contents = open_rrd(path)  # also a killed run's file, which has no footer
+    summary = contents.summary()
+    store = reader.recordings()[0]
     entities = frozenset(line.split(" ", 1)[0] for line in summary.splitlines() if line)
     if f"/{schema.WORLD_2D}" not in entities and not any(e.startswith(f"/{schema.WORLD_2D}/") for e in entities):
         raise RecordingError(f"{path}: not a psoviz recording (no /{schema.WORLD_2D} entities)")
