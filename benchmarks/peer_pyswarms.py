@@ -102,6 +102,9 @@ def main() -> None:
     for name in args.scenarios:
         scenario = psoviz.load_scenario(ROOT / "scenarios" / f"{name}.yaml")
         optimum = psoviz.optimum_for(scenario)
+        # One untimed run of each first: first-use costs (imports, caches) are no one's iterations.
+        psoviz.plan(scenario, seed=0, optimum=optimum)
+        pyswarms_run(scenario, 0)
         ours, theirs = [], []
         for seed in range(args.seeds):
             r = psoviz.plan(scenario, seed=seed, optimum=optimum)

@@ -258,7 +258,7 @@ def sweep(
         sweeping.write_json(rows, summary, out_csv.with_suffix(".json"))
         sweeping.plot_gaps(rows, out_csv.with_suffix(".png"))
     except OSError as exc:
-        raise InputError(f"{out_csv}: cannot write the results ({exc.strerror})") from None
+        raise InputError(f"{out_csv}: cannot write the results ({exc.strerror or exc})") from None
     click.echo(_sweep_table(summary))
     click.echo(f"wrote {out_csv}, {out_csv.with_suffix('.json')}, {out_csv.with_suffix('.png')}")
 

@@ -97,7 +97,7 @@ class PathCost:
         """
         path = np.asarray(path, dtype=float)
         bends = path[1:-1]
-        legs = np.linalg.norm(np.diff(path, axis=0), axis=1)
+        legs = segment_lengths(path)
         if len(bends) > waypoints or legs.sum() == 0:
             cumulative = np.concatenate([[0.0], np.cumsum(legs)])
             at = np.arange(1, waypoints + 1) / (waypoints + 1) * cumulative[-1]

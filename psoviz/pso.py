@@ -34,6 +34,7 @@ from functools import cached_property, lru_cache
 import numpy as np
 
 from .cost import CostTerms, SwarmCost
+from .geometry import segment_lengths
 from .scenario import PSOSettings
 
 __all__ = ["SwarmState", "initialize", "mark_stopped", "step", "stop_reason"]
@@ -202,7 +203,7 @@ def _random_paths(settings: PSOSettings, start: np.ndarray, goal: np.ndarray, bo
     corners = np.concatenate(
         [np.broadcast_to(start, (n, 1, 2)), vias, np.broadcast_to(goal, (n, 1, 2))], axis=1
     )  # (n, 4, 2)
-    legs = np.linalg.norm(np.diff(corners, axis=1), axis=-1)  # (n, 3)
+    legs = segment_lengths(corners)  # (n, 3)
     cumulative = np.concatenate([np.zeros((n, 1)), np.cumsum(legs, axis=1)], axis=1)  # (n, 4)
     jitter = rng.uniform(-WAYPOINT_JITTER, WAYPOINT_JITTER, size=(n, k)) / (k + 1)
     fractions = np.sort(np.clip((np.arange(1, k + 1) / (k + 1)) + jitter, 0.0, 1.0), axis=1)
