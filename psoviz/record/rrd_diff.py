@@ -36,7 +36,9 @@ from typing import Any
 
 import numpy as np
 
-from ..diff import DEFAULT_ATOL, DEFAULT_RTOL, DiffReport, Divergence, FieldStats, compare_arrays, metadata_differences
+from ..diff import (
+    DEFAULT_ATOL, DEFAULT_RTOL, DiffReport, Divergence, FieldStats, RecordComparer, compare_arrays, metadata_differences,
+)
 from . import schema
 from .rrd_columns import METADATA_FIELDS, RrdColumns, aligned
 
@@ -108,23 +110,10 @@ def _rank(entity: str) -> tuple[int, str]:
 
 def _compare_outcome(report: DiffReport, a: dict[str, Any], b: dict[str, Any], skip: tuple[str, ...]) -> None:
     """``run/status`` minus the metadata: what the run ended with."""
+    comparer = RecordComparer(report)
     for name in schema.RUN_STATUS_FIELDS:
-        if name in METADATA_FIELDS or name in skip:
-            continue
-        x, y = a.get(name), b.get(name)
-        if x == y:
-            continue
-        numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (x, y))
-        if numeric:
-            found = compare_arrays(np.array([float(x)]), np.array([float(y)]), report.rtol, report.atol)
-            if found is None:
-                continue
-            abs_diff, rel_diff = found[1], found[2]
-        else:
-            abs_diff = rel_diff = None
-        if report.first is None:
-            report.first = Divergence(schema.RUN_STATUS, None, name, x, y)
-        report.fields.setdefault(f"{schema.RUN_STATUS} {name}", FieldStats()).add(None, abs_diff, rel_diff)
+        if name not in METADATA_FIELDS and name not in skip:
+            comparer.leaf(schema.RUN_STATUS, None, name, a.get(name), b.get(name))
 
 
 # --- one entity --------------------------------------------------------------------------
