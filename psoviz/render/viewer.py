@@ -98,9 +98,7 @@ class Viewer:
 
     def close(self) -> None:
         """Kill the viewer's process group and remove its private files."""
-        process, self._process = self._process, None
-        if process is not None:
-            process.close()
+        self._stop_process()
         home, self._home = self._home, None
         if home is not None:
             shutil.rmtree(home, ignore_errors=True)
