@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
+import tempfile
 import time
 from pathlib import Path
 
@@ -97,6 +99,8 @@ def main() -> None:
     parser.add_argument("scenarios", nargs="*", default=SCENARIOS)
     args = parser.parse_args()
     logging.getLogger("pyswarms").setLevel(logging.ERROR)
+    # pyswarms' reporter writes report.log into the working directory: not into the checkout.
+    os.chdir(tempfile.mkdtemp(prefix="psoviz-peer-"))
     print(f"{'scenario':16} {'psoviz it/s':>11} {'pyswarms it/s':>13} {'speed ratio':>11} "
           f"{'psoviz gap':>10} {'pyswarms gap':>12} {'psoviz free':>11} {'pyswarms free':>13}")
     for name in args.scenarios:
