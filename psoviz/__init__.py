@@ -6,36 +6,63 @@ Example::
     scenario = psoviz.load_scenario("scenarios/three_obstacles.yaml")
     result = psoviz.plan(scenario, seed=0)
     print(result.path_length, result.optimal_length, result.gap_percent)
+
+The names below load on first use, so that ``import psoviz`` (and the ``psoviz``
+program's ``--help`` and ``--version``) stays quick and a submodule such as
+:mod:`psoviz.pso` pulls in only what it needs.
 """
 
-from ._version import __version__
-from .errors import InputError, NoAdapterError, NoPathError, PsovizError, RecordingError, RenderError, ScenarioError
-from .planner import Observer, Result, RunInfo, plan
-from .pso import SwarmState
-from .reference import Optimum, grid_optimum, optimum_for, visibility_optimum
-from .scenario import Obstacle, PSOSettings, Scenario, load_scenario, parse_scenario
+from __future__ import annotations
 
-__all__ = [
-    "__version__",
-    "InputError",
-    "NoAdapterError",
-    "NoPathError",
-    "Observer",
-    "Obstacle",
-    "Optimum",
-    "PSOSettings",
-    "PsovizError",
-    "RecordingError",
-    "RenderError",
-    "Result",
-    "RunInfo",
-    "Scenario",
-    "ScenarioError",
-    "SwarmState",
-    "grid_optimum",
-    "load_scenario",
-    "optimum_for",
-    "parse_scenario",
-    "plan",
-    "visibility_optimum",
-]
+from importlib import import_module
+from typing import TYPE_CHECKING, Any
+
+from ._version import __version__
+
+# public name -> the module that defines it
+_EXPORTS = {
+    "InputError": "errors",
+    "NoAdapterError": "errors",
+    "NoPathError": "errors",
+    "PsovizError": "errors",
+    "RecordingError": "errors",
+    "RenderError": "errors",
+    "ScenarioError": "errors",
+    "Observer": "planner",
+    "Result": "planner",
+    "RunInfo": "planner",
+    "plan": "planner",
+    "SwarmState": "pso",
+    "Optimum": "reference",
+    "grid_optimum": "reference",
+    "optimum_for": "reference",
+    "visibility_optimum": "reference",
+    "Obstacle": "scenario",
+    "PSOSettings": "scenario",
+    "Scenario": "scenario",
+    "load_scenario": "scenario",
+    "parse_scenario": "scenario",
+}
+
+__all__ = ["__version__", *sorted(_EXPORTS)]
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'psoviz' has no attribute {name!r}")
+    value = getattr(import_module(f".{module}", __name__), name)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS))
+
+
+if TYPE_CHECKING:
+    from .errors import InputError, NoAdapterError, NoPathError, PsovizError, RecordingError, RenderError, ScenarioError
+    from .planner import Observer, Result, RunInfo, plan
+    from .pso import SwarmState
+    from .reference import Optimum, grid_optimum, optimum_for, visibility_optimum
+    from .scenario import Obstacle, PSOSettings, Scenario, load_scenario, parse_scenario

@@ -39,6 +39,9 @@ class PsovizGroup(click.Group):
             where = f"{exc.filename}: " if exc.filename else ""
             click.echo(f"psoviz: error: {where}{exc.strerror or exc}", err=True)
             ctx.exit(2)
+        except KeyboardInterrupt:  # click would say "Aborted!" and exit 1
+            click.echo("psoviz: interrupted", err=True)
+            ctx.exit(EXIT_INTERRUPTED)
 
 
 @click.group(cls=PsovizGroup, context_settings={"help_option_names": ["-h", "--help"]})
@@ -214,11 +217,6 @@ def validate(scenarios: tuple[Path, ...]) -> None:
         sys.exit(2)
 
 
-def entry() -> None:
-    """``python -m psoviz``."""
-    main(prog_name="psoviz")
-
-
 @main.command()
 @click.argument("scenarios", nargs=-1, required=True, type=scenario_file)
 @click.option("--particles", default="100,50,20,10", show_default=True, help="Population sizes, comma-separated.")
@@ -352,8 +350,9 @@ def render(recording: Path, view: str, iteration: str, size: str, out_dir: Path,
               help="Port the web viewer fetches the recording from (forward it too, on a remote machine).")
 def view(recording: Path, web: bool, port: int, grpc_port: int) -> None:
     """Open a .rrd or .mcap RECORDING in the Rerun viewer."""
-    import subprocess
     from urllib.parse import quote
+
+    from .children import start_child, stop_child
 
     if not recording.exists():
         raise InputError(f"{recording}: no such file")
@@ -373,10 +372,13 @@ def view(recording: Path, web: bool, port: int, grpc_port: int) -> None:
         source = quote(f"rerun+http://127.0.0.1:{grpc_port}/proxy", safe="")
         click.echo(f"serving the web viewer at http://127.0.0.1:{port}/?url={source} (Ctrl-C to stop; "
                    f"on a remote machine forward ports {port} and {grpc_port})", err=True)
+    viewer = start_child(command)
     try:
-        sys.exit(subprocess.call(command))
-    except KeyboardInterrupt:
-        sys.exit(EXIT_INTERRUPTED)
+        code = viewer.wait()
+    except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (see psoviz.launch): the viewer goes with psoviz
+        stop_child(viewer)
+        raise
+    sys.exit(code)
 
 
 @main.command()

@@ -18,7 +18,6 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import signal
 import socket
 import subprocess
 import tempfile
@@ -27,6 +26,7 @@ import time
 from pathlib import Path
 from typing import Any, Sequence
 
+from ..children import start_child, stop_child
 from ..errors import NoAdapterError, RenderError
 from ..rerun_binary import rerun_command
 
@@ -106,13 +106,12 @@ class HeadlessViewer:
         ] + (["-"] if files else [])
         with open(self.stderr_path, "wb") as stderr:
             try:
-                self.process: subprocess.Popen[bytes] | None = subprocess.Popen(
+                self.process: subprocess.Popen[bytes] | None = start_child(
                     command,
                     stdin=subprocess.PIPE if files else subprocess.DEVNULL,
                     stdout=subprocess.DEVNULL,
                     stderr=stderr,
                     env=_viewer_env(home),
-                    start_new_session=True,
                 )
             except OSError as exc:
                 raise RenderError(f"cannot start the Rerun viewer ({command[0]}): {exc}") from exc
@@ -166,7 +165,7 @@ class HeadlessViewer:
         process, self.process = self.process, None
         self.client = None
         if process is not None:
-            _kill_group(process)
+            stop_child(process)
 
 
 def _feed(process: subprocess.Popen[bytes], files: Sequence[Path]) -> None:
@@ -183,25 +182,6 @@ def _feed(process: subprocess.Popen[bytes], files: Sequence[Path]) -> None:
     finally:
         try:
             pipe.close()
-        except OSError:
-            pass
-
-
-def _kill_group(process: subprocess.Popen[bytes]) -> None:
-    """SIGTERM the viewer's process group, SIGKILL what is left; reap the launcher."""
-    # SIGKILL second: whatever of the group is left (the wrapper's child, if a wrapper ran).
-    for signum in (signal.SIGTERM, signal.SIGKILL):
-        try:
-            os.killpg(process.pid, signum)
-        except (ProcessLookupError, PermissionError):
-            pass
-        try:
-            process.wait(timeout=3.0)
-        except subprocess.TimeoutExpired:
-            pass
-    if process.stdin is not None:
-        try:
-            process.stdin.close()
         except OSError:
             pass
 

@@ -1,0 +1,39 @@
+"""The ``psoviz`` program's entry point: signals are handled before anything heavy loads.
+
+Importing the command line pulls in click, numpy and, per command, rerun or scipy: a
+second or so in which a Ctrl-C would otherwise print a KeyboardInterrupt traceback and
+a SIGTERM would end the process with no word. So the handlers go in first, and only
+then is the command line imported. SIGTERM is turned into the same interrupt as
+Ctrl-C, so that every command closes its files and stops its child processes on the
+way out (a run's recordings are then marked interrupted).
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+from typing import Any, NoReturn
+
+EXIT_INTERRUPTED = 130
+
+
+def _terminate_as_interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt
+
+
+def _interrupted() -> NoReturn:
+    sys.stderr.write("psoviz: interrupted\n")
+    sys.stderr.flush()
+    # The usual exit on SIGINT; skip interpreter teardown, which a second Ctrl-C could interrupt.
+    sys.exit(EXIT_INTERRUPTED)
+
+
+def main() -> None:
+    """Run the ``psoviz`` command line with ``sys.argv``."""
+    signal.signal(signal.SIGTERM, _terminate_as_interrupt)
+    try:
+        from .cli import main as command_line
+
+        command_line(prog_name="psoviz")
+    except KeyboardInterrupt:
+        _interrupted()
