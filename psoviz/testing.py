@@ -66,6 +66,7 @@ def assert_recordings_match(
     to regenerate a golden). Returns the report when they match. A missing or corrupt file
     raises :class:`~psoviz.errors.RecordingError`, not AssertionError.
     """
+    __tracebackhide__ = True  # pytest shows the caller's line, not this one
     report = diff_recordings(Path(a), Path(b), rtol=rtol, atol=atol, strict=strict)
     if not report.equal:
         message = "recordings differ\n" + report.text()
@@ -129,6 +130,7 @@ def assert_matches_golden(
     On a mismatch the AssertionError shows the diff report and the command that regenerates
     the goldens.
     """
+    __tracebackhide__ = True
     golden = golden_path(name, golden_dir)
     if not golden.exists():
         raise AssertionError(f"no golden recording {golden}; record the goldens with: {REGENERATE_COMMAND}")

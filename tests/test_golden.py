@@ -19,14 +19,16 @@ from psoviz.testing import (
     REGENERATE_COMMAND,
     assert_matches_golden,
     golden_path,
+    golden_scenario,
     main,
 )
 from psoviz.record.mcap_read import mcap_info
 
 
 @pytest.mark.parametrize("name", GOLDEN_SCENARIOS)
-def test_each_paper_scenario_still_runs_as_its_golden_recording(name: str, tmp_path: Path) -> None:
-    assert_matches_golden(name, tmp_path)
+def test_each_paper_scenario_still_runs_as_its_golden_recording(name: str, psoviz_golden) -> None:
+    # psoviz's own pytest plugin: `pytest --psoviz-update-goldens -k golden` records them again.
+    psoviz_golden(golden_scenario(name), golden=golden_path(name))
 
 
 def test_the_goldens_are_the_paper_scenarios_small_enough_for_git() -> None:
