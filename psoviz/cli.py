@@ -19,6 +19,7 @@ import click
 
 from ._version import __version__
 from .errors import InputError, NoPathError, PsovizError
+from .outputs import file_stem, printable
 
 EXIT_INTERRUPTED = 130
 
@@ -33,11 +34,11 @@ class PsovizGroup(click.Group):
         try:
             return super().invoke(ctx)
         except PsovizError as exc:
-            click.echo(f"psoviz: error: {exc}", err=True)
+            click.echo(f"psoviz: error: {printable(str(exc))}", err=True)
             ctx.exit(exc.exit_code)
         except OSError as exc:  # a file psoviz was asked to read or write, e.g. an --out it cannot create
             where = f"{exc.filename}: " if exc.filename else ""
-            click.echo(f"psoviz: error: {where}{exc.strerror or exc}", err=True)
+            click.echo(f"psoviz: error: {printable(f'{where}{exc.strerror or exc}')}", err=True)
             ctx.exit(2)
 
 
@@ -75,7 +76,7 @@ class _Progress:
 
     def open(self, run: Any) -> None:
         self.bar = click.progressbar(
-            length=self.total, label=run.scenario.name, file=sys.stderr, show_pos=True,
+            length=self.total, label=printable(run.scenario.name), file=sys.stderr, show_pos=True,
             item_show_func=lambda cost: f"gbest {cost:.4f}" if cost is not None else "",
         )
         self.bar.__enter__()
@@ -99,7 +100,7 @@ def _summary(result: Any, recordings: list[Path]) -> str:
     s = result.scenario
     optimum = result.optimum
     lines = [
-        f"{s.name}: seed {result.seed}, {s.pso.particles} particles, {s.pso.waypoints} waypoints, mode {s.pso.mode}",
+        f"{printable(s.name)}: seed {result.seed}, {s.pso.particles} particles, {s.pso.waypoints} waypoints, mode {s.pso.mode}",
         f"  path length     {_number(result.path_length)}",
         f"  exact optimum   {_number(optimum.length)} ({optimum.method})",
         f"  gap             {_number(result.gap_percent, 3)} %",
@@ -159,6 +160,10 @@ def run(
 
     from .record import build_recorders
 
+    stem = file_stem(problem.name)
+    if stem != problem.name and not (no_rrd and no_mcap and not render_figures):
+        click.echo(f"psoviz: note: scenario name {printable(repr(problem.name))} is not a plain file name; "
+                   f"the files are named {printable(stem)}.*", err=True)
     recorders = build_recorders(
         out_dir, problem.name, rrd=not no_rrd, mcap=not no_mcap, spawn=spawn, connect=connect,
         record_every=record_every,
@@ -178,7 +183,7 @@ def run(
         rrd = next(f for f in files if f.suffix == ".rrd")  # --render with --no-rrd was refused above
         from .render import render
 
-        figures = render(rrd, out_dir / f"{problem.name}-figures")
+        figures = render(rrd, out_dir / f"{stem}-figures")
     if as_json:
         data = result.to_dict()
         data["recordings"] = [str(f) for f in files]

@@ -120,9 +120,9 @@ def _long_run(tmp_path: Path) -> subprocess.Popen:
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_a_signal_mid_run_leaves_both_files_readable_and_marked_interrupted(tmp_path, signum):
     process = _long_run(tmp_path)
-    partial = tmp_path / "out" / "three_obstacles.mcap.partial"
+    out = tmp_path / "out"
     deadline = time.monotonic() + 60
-    while not partial.exists() and time.monotonic() < deadline:
+    while not (out.is_dir() and list(out.glob("three_obstacles.mcap.*.partial"))) and time.monotonic() < deadline:
         time.sleep(0.1)
     time.sleep(1.0)  # let it run some iterations
     process.send_signal(signum)

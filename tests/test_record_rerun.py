@@ -333,7 +333,8 @@ psoviz.plan(s, observers=[RerunRecorder({str(target)!r}, block=32), die])
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=CLI_ENV, timeout=60)
     assert done.returncode == 1, done.stderr
     assert not target.exists()
-    info = rrd_info(target.with_name("crash.rrd.partial"))
+    (partial,) = tmp_path.glob("crash.rrd.*.partial")
+    info = rrd_info(partial)
     assert info["status"] == schema.STATUS_INCOMPLETE and info["complete"] is False
     assert info["scenario"] == "three_obstacles" and info["particles"] == 10
     # whole blocks sent before the process died (the last may still have been in flight)

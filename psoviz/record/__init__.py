@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import RecordingError
+from ..outputs import check_outputs, file_stem
 
 __all__ = ["build_recorders"]
 
@@ -24,7 +25,15 @@ def build_recorders(
     connect: str | None = None,
     record_every: int = 1,
 ) -> list[Any]:
-    """The sinks for one run: ``<out_dir>/<name>.rrd`` and ``.mcap`` as asked."""
+    """The sinks for one run: ``<out_dir>/<stem>.rrd`` and ``.mcap`` as asked.
+
+    ``stem`` is :func:`~psoviz.outputs.file_stem` of the scenario ``name``: the files stay in
+    ``out_dir`` whatever the name holds. Every path is checked before the run starts.
+    """
+    stem = file_stem(name)
+    rrd_path = out_dir / f"{stem}.rrd" if rrd else None
+    mcap_path = out_dir / f"{stem}.mcap" if mcap else None
+    check_outputs(p for p in (rrd_path, mcap_path) if p is not None)
     if rrd or mcap:
         try:
             out_dir.mkdir(parents=True, exist_ok=True)
@@ -35,11 +44,11 @@ def build_recorders(
         from .rerun_sink import RerunRecorder
 
         sinks.append(
-            RerunRecorder(out_dir / f"{name}.rrd" if rrd else None, spawn=spawn, connect=connect,
+            RerunRecorder(rrd_path, spawn=spawn, connect=connect,
                           record_every=record_every)
         )
     if mcap:
         from .mcap_sink import McapRecorder
 
-        sinks.append(McapRecorder(out_dir / f"{name}.mcap", record_every=record_every))
+        sinks.append(McapRecorder(mcap_path, record_every=record_every))
     return sinks

@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import RecordingError
+from ..outputs import printable
 
 __all__ = ["recording_info", "format_info"]
 
@@ -66,8 +67,8 @@ def _value(value: Any) -> str:
 def format_info(info: dict[str, Any]) -> str:
     kind = "channels" if info["format"] == "mcap" else "entities"
     lines = [
-        f"{info['file']} ({info['format']}, {info['bytes']:,} bytes)",
-        f"  scenario        {_value(info['scenario'])}, seed {_value(info['seed'])}",
+        f"{printable(info['file'])} ({info['format']}, {info['bytes']:,} bytes)",
+        f"  scenario        {printable(_value(info['scenario']))}, seed {_value(info['seed'])}",
         f"  swarm           {_value(info['particles'])} particles x {_value(info['waypoints'])} waypoints",
         f"  iterations      {_value(info['iterations'])} run, {_value(info['iterations_recorded'])} recorded"
         + (f" (every {info['record_every']})" if info.get("record_every", 1) not in (None, 1) else ""),

@@ -21,7 +21,8 @@ and documented in docs/recording-format.md. In short:
   draw SceneUpdate), events as ``foxglove.Log``.
 * Log and publish time of iteration ``i`` are ``i`` seconds: never wall clock,
   so the same run writes the same bytes.
-* The file is written as ``NAME.partial`` and renamed on close. A failed run
+* The file is written under a unique temporary name (``NAME.XXXXXXXX.partial``,
+  created exclusively) and renamed on close. A failed run
   (``close(None)``) leaves nothing; an interrupted one leaves a finished,
   readable file whose ``psoviz.run`` metadata says ``complete: false``.
 """
@@ -35,6 +36,7 @@ from typing import TYPE_CHECKING, Any, BinaryIO
 
 from ..interrupts import HeldInterrupts, signals_deferred
 from ..errors import InputError, RecordingError
+from ..outputs import PartialFile
 from . import schema as S
 from .mcap_encode import Encoders
 
@@ -49,9 +51,9 @@ DEFAULT_COMPRESSION = "lz4"  # measured against zstd: benchmarks/bench_recording
 CHUNK_SIZE = 1 << 20  # bytes of uncompressed messages per chunk: what the writer holds in memory
 
 
-def _open_output(path: Path) -> BinaryIO:
+def _open_output(fd: int) -> BinaryIO:
     """The seam tests use to simulate a full disk."""
-    return open(path, "wb")
+    return open(fd, "wb")
 
 
 class McapRecorder:
@@ -72,7 +74,8 @@ class McapRecorder:
             raise InputError(f"compression: expected one of {', '.join(COMPRESSIONS)}, got {compression!r}")
         self.compression = compression
         self.path = Path(path)
-        self.partial = self.path.with_name(self.path.name + ".partial")
+        self.partial: Path | None = None  # the temporary file, once open() has created it
+        self._partial: PartialFile | None = None
         self.record_every = record_every
         self._file: BinaryIO | None = None
         self._writer: Any = None
@@ -94,9 +97,14 @@ class McapRecorder:
         from mcap.exceptions import UnsupportedCompressionError
         from mcap.writer import CompressionType, Writer
 
+        if self.path.is_dir():
+            raise RecordingError(f"cannot write recording {self.path}: it is a directory")
+        self._partial = PartialFile(self.path)
+        self.partial = self._partial.temp
         try:
-            self._file = _open_output(self.partial)
+            self._file = _open_output(self._partial.release_fd())
         except OSError as exc:
+            self._abort()
             raise RecordingError(f"cannot write recording {self.path}: {_reason(exc)}") from None
         self._enc = enc
         self._cost = run.cost
@@ -222,7 +230,7 @@ class McapRecorder:
         self._file.flush()
         self._file.close()
         self._file = None
-        os.replace(self.partial, self.path)
+        self._partial.commit()
 
     def __enter__(self) -> "McapRecorder":
         return self
@@ -259,8 +267,8 @@ class McapRecorder:
             with contextlib.suppress(OSError):
                 self._file.close()
             self._file = None
-        with contextlib.suppress(OSError):
-            self.partial.unlink(missing_ok=True)
+        if self._partial is not None:
+            self._partial.discard()
 
 
 def _reason(exc: OSError) -> str:

@@ -11,15 +11,14 @@ time, so the same run gives the same recording. Per-iteration data is buffered
 in blocks of ``block`` iterations and sent with ``send_columns``: memory stays
 bounded and there is no ``log`` call per particle or per iteration.
 
-The file is written under a temporary name (``run.rrd.partial``) and renamed
-when the run closes; a failed run leaves nothing. Entity paths are defined in
+The file is written under a unique temporary name (``run.rrd.XXXXXXXX.partial``,
+created exclusively) and renamed when the run closes; a failed run leaves nothing. Entity paths are defined in
 :mod:`psoviz.record.schema` and documented in docs/recording-format.md.
 """
 
 from __future__ import annotations
 
 import json
-import os
 import uuid
 from functools import lru_cache
 from pathlib import Path
@@ -28,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..errors import InputError, RecordingError
+from ..outputs import PartialFile
 from ..rerun_binary import has_display, rerun_command
 from . import schema
 from .rerun_scene import default_blueprint, log_static
@@ -142,7 +142,8 @@ class RerunRecorder:
     ``record_every=N``, and always at the last one: the state carrying the
     ``stop: ...`` event, or ``result.final_state`` of an interrupted run.
 
-    ``path`` is written as ``path.partial`` and renamed when the run closes; a
+    ``path`` is written under a unique temporary name beside it
+    (:attr:`partial_path`) and renamed when the run closes; a
     failed run (``close(None)``) deletes it. ``spawn`` starts a local viewer,
     ``connect`` streams to a viewer's gRPC URL (``rerun+http://host:9876/proxy``).
     """
@@ -176,11 +177,12 @@ class RerunRecorder:
         self._last_swarm: int | None = None
         self._recorded = 0  # swarm rows
         self._closed = False
+        self._partial: PartialFile | None = None
 
     @property
     def partial_path(self) -> Path | None:
-        """Where the file is written until the run closes."""
-        return self.path.with_name(self.path.name + ".partial") if self.path is not None else None
+        """Where the file is written until the run closes (None before open)."""
+        return self._partial.temp if self._partial is not None else None
 
     @property
     def iterations_recorded(self) -> int:
@@ -270,11 +272,8 @@ class RerunRecorder:
             rec.disconnect()
             if result is None:
                 self._discard()
-        if result is not None and self.path is not None:
-            try:
-                os.replace(self.partial_path, self.path)
-            except OSError as exc:
-                raise RecordingError(f"cannot write recording {self.path}: {exc.strerror or exc}") from None
+        if result is not None and self._partial is not None:
+            self._partial.commit()
 
     def __enter__(self) -> "RerunRecorder":
         return self
@@ -291,28 +290,22 @@ class RerunRecorder:
     # --- files -------------------------------------------------------------------
 
     def _create_partial(self) -> Path:
-        """Create the temporary file now, so an unwritable place fails here with its name."""
-        partial = self.partial_path
-        if partial is None or self.path is None:
+        """Create the temporary file now, so an unwritable place fails here with its name.
+
+        Rerun's FileSink takes a path, truncates the file there and follows a symlink (measured,
+        rerun-sdk 0.41): it is given the name mkstemp has just created exclusively, never a
+        name chosen in advance.
+        """
+        if self.path is None:
             raise RecordingError("RerunRecorder has no file to write")
         if self.path.is_dir():
             raise RecordingError(f"cannot write recording {self.path}: it is a directory")
-        if not self.path.parent.is_dir():
-            raise RecordingError(f"cannot write recording {self.path}: directory {self.path.parent} does not exist")
-        try:
-            with open(partial, "wb"):
-                pass
-        except OSError as exc:
-            raise RecordingError(f"cannot write recording {self.path}: {exc.strerror or exc}") from None
-        return partial
+        self._partial = PartialFile(self.path)
+        return self._partial.temp
 
     def _discard(self) -> None:
-        partial = self.partial_path
-        if partial is not None:
-            try:
-                partial.unlink()
-            except FileNotFoundError:
-                pass
+        if self._partial is not None:
+            self._partial.discard()
 
     # --- run status --------------------------------------------------------------
 

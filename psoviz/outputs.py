@@ -1,0 +1,117 @@
+"""Where a run's files go: file stems from scenario names, exclusive temporary files, atomic renames.
+
+A scenario's ``name`` is a label written by whoever wrote the YAML: it may hold ``/``, ``..``,
+newlines or NUL. Files are named after :func:`file_stem` of it, which always stays one plain file
+name inside the output directory, and :func:`printable` is what reaches a terminal.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+import unicodedata
+from pathlib import Path
+from typing import Iterable
+
+from .errors import RecordingError
+
+__all__ = ["file_stem", "printable", "check_outputs", "PartialFile"]
+
+# Bytes, not characters: most file systems cap a name at 255 bytes, and the stem still gets a
+# suffix (".mcap", "-figures") and, while written, a random part and ".partial".
+_MAX_STEM_BYTES = 160
+
+
+def _unsafe(ch: str) -> bool:
+    # Control and format characters (newline, NUL, ESC, bidi overrides) and both path separators.
+    return ch in "/\\" or unicodedata.category(ch)[0] == "C"
+
+
+def file_stem(name: str) -> str:
+    """A file stem for a scenario name: separators and control characters become ``_``.
+
+    Leading dots and spaces go too, so the stem is never ``..``, hidden or empty. A safe name
+    (``three_obstacles``, ``my run``) is returned unchanged.
+    """
+    stem = "".join("_" if _unsafe(ch) else ch for ch in name).lstrip(". ").rstrip()
+    encoded = stem.encode("utf-8")
+    if len(encoded) > _MAX_STEM_BYTES:
+        stem = encoded[:_MAX_STEM_BYTES].decode("utf-8", errors="ignore").rstrip()
+    return stem or "scenario"
+
+
+def printable(text: str) -> str:
+    """``text`` with control characters escaped (``\\n``, ``\\x1b``), safe to print on one line."""
+    if not any(unicodedata.category(ch)[0] == "C" for ch in text):
+        return text
+    return "".join(
+        ch if unicodedata.category(ch)[0] != "C" else ch.encode("unicode_escape").decode("ascii")
+        for ch in text
+    )
+
+
+def check_outputs(paths: Iterable[Path]) -> None:
+    """Fail before a run starts if a recording could not be put at one of ``paths``."""
+    for path in paths:
+        if path.is_dir():
+            raise RecordingError(f"cannot write recording {path}: it is a directory")
+
+
+def _umask() -> int:
+    """The process's umask, read without setting it (os.umask would race other threads)."""
+    with contextlib.suppress(OSError, ValueError, StopIteration):
+        with open("/proc/self/status") as status:
+            return int(next(line for line in status if line.startswith("Umask:")).split()[1], 8)
+    return 0o022
+
+
+class PartialFile:
+    """A file written under a unique temporary name beside ``path``, renamed onto it at the end.
+
+    The temporary file is created exclusively (``O_EXCL``: a planted symlink or file of the
+    same name is never opened) with a random part in its name (``run.mcap.k3v9x1.partial``), so
+    runs writing the same ``path`` at once never share one. :meth:`commit` renames it
+    atomically: a reader sees the old file or the new one, whole; of two runs the last wins.
+    """
+
+    def __init__(self, path: Path):
+        self.path = path
+        try:
+            self.fd, name = tempfile.mkstemp(dir=path.parent, prefix=f"{path.name}.", suffix=".partial")
+        except OSError as exc:
+            if not path.parent.is_dir():
+                raise RecordingError(
+                    f"cannot write recording {path}: directory {path.parent} does not exist"
+                ) from None
+            raise RecordingError(f"cannot write recording {path}: {exc.strerror or exc}") from None
+        self.temp = Path(name)
+        # mkstemp makes it 0600; a recording is an ordinary file, readable as the umask allows.
+        with contextlib.suppress(OSError):
+            os.fchmod(self.fd, 0o666 & ~_umask())
+
+    def release_fd(self) -> int:
+        """The open descriptor, for a writer that takes over closing it."""
+        fd, self.fd = self.fd, -1
+        return fd
+
+    def close_fd(self) -> None:
+        if self.fd >= 0:
+            with contextlib.suppress(OSError):
+                os.close(self.fd)
+            self.fd = -1
+
+    def commit(self) -> None:
+        """Rename the finished file onto ``path``."""
+        self.close_fd()
+        try:
+            os.replace(self.temp, self.path)
+        except OSError as exc:
+            self.discard()
+            raise RecordingError(f"cannot write recording {self.path}: {exc.strerror or exc}") from None
+
+    def discard(self) -> None:
+        """Remove the temporary file; ``path`` is left as it was."""
+        self.close_fd()
+        with contextlib.suppress(OSError):
+            self.temp.unlink(missing_ok=True)
