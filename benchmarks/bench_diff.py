@@ -38,12 +38,12 @@ ROOT = Path(__file__).resolve().parent.parent
 
 _CHILD = r"""
 import json, resource, sys, time
-import numpy, mcap.reader, psoviz.diff
+import numpy, mcap.reader, psoviz.formats.compare
 if sys.argv[1] == "-":
     print(json.dumps({"seconds": 0.0, "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
     raise SystemExit
 began = time.perf_counter()
-report = psoviz.diff.diff_recordings(sys.argv[1], sys.argv[2])
+report = psoviz.formats.compare.diff_recordings(sys.argv[1], sys.argv[2])
 seconds = time.perf_counter() - began
 print(json.dumps({"seconds": seconds, "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
                   "equal": report.equal, "first": report.first.describe() if report.first else None,
@@ -53,7 +53,7 @@ print(json.dumps({"seconds": seconds, "peak_mb": resource.getrusage(resource.RUS
 
 def record(path: Path, particles: int, iterations: int, seed: int) -> float:
     import psoviz
-    from psoviz.record.mcap_sink import McapRecorder
+    from psoviz.formats.mcap.recorder import McapRecorder
 
     scenario = psoviz.load_scenario(ROOT / "scenarios" / "three_obstacles.yaml").with_pso(
         particles=particles, iterations=iterations, seed=seed, patience=10**9,  # run every iteration
@@ -72,7 +72,7 @@ def sensitivity(directory: Path) -> None:
     import numpy as np
 
     import psoviz
-    from psoviz.diff import DEFAULT_ATOL, DEFAULT_RTOL, diff_recordings
+    from psoviz.formats.compare import DEFAULT_ATOL, DEFAULT_RTOL, diff_recordings
     from psoviz.testing import GOLDEN_SCENARIOS, record_mcap
 
     directory.mkdir(parents=True, exist_ok=True)

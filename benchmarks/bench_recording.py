@@ -15,7 +15,7 @@ file (particles x (iterations + 1)), total file size, process RSS before -> peak
 
 How it measures:
 
-* The recorders are the ones ``psoviz run`` builds (:func:`psoviz.record.build_recorders`):
+* The recorders are the ones ``psoviz run`` builds (:func:`psoviz.formats.build_recorders`):
   ``.rrd`` then ``.mcap``, each file written for real to a temporary directory; the timed
   region is the whole ``psoviz.plan`` call, so it includes opening, every write, the
   Rerun writer threads' flush and closing (renaming) both files.
@@ -104,13 +104,13 @@ def _peak_mb(resettable: bool) -> float:
 
 def recorders(variant: str, directory: Path) -> list:
     """The observers of a variant, built the way `psoviz run` builds them."""
-    from psoviz.record import build_recorders
+    from psoviz.formats import build_recorders
 
     kind, _, option = variant.partition("/")
     if kind == "bare":
         return []
     if option == "zstd":
-        from psoviz.record.mcap_sink import McapRecorder
+        from psoviz.formats.mcap.recorder import McapRecorder
 
         return [McapRecorder(directory / f"{variant.replace('/', '-')}.mcap", compression="zstd")]
     every = int(option.removeprefix("every")) if option.startswith("every") else 1
@@ -147,7 +147,7 @@ def warm_up(directory: Path) -> dict:
 
     out["import rerun + pyarrow"] = time.perf_counter() - began
     began = time.perf_counter()
-    from psoviz.record.mcap_encode import Encoders
+    from psoviz.formats.mcap.encode import Encoders
 
     Encoders.load()  # mcap, protobuf, foxglove schemas, descriptor pool
     out["import mcap + protobuf + foxglove schemas"] = time.perf_counter() - began

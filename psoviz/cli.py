@@ -158,7 +158,7 @@ def run(
             click.echo(json.dumps({"scenario": problem.name, "error": message, "collision_free": False}))
         raise NoPathError(message)
 
-    from .record import build_recorders
+    from .formats import build_recorders
 
     stem = file_stem(problem.name)
     if stem != problem.name and not (no_rrd and no_mcap and not render_figures):
@@ -291,7 +291,7 @@ recording_file = click.Path(dir_okay=False, path_type=Path)
 @click.option("--json", "as_json", is_flag=True, help="Print the facts as one JSON object.")
 def info(recording: Path, as_json: bool) -> None:
     """Summarize a .mcap or .rrd RECORDING: run, status, final gbest, streams, size."""
-    from .record.info import format_info, recording_info
+    from .formats.info import format_info, recording_info
 
     facts = recording_info(recording)
     click.echo(json.dumps(facts) if as_json else format_info(facts))
@@ -306,7 +306,7 @@ def info(recording: Path, as_json: bool) -> None:
 @click.option("--json", "as_json", is_flag=True, help="Print the report as one JSON object.")
 def diff(a: Path, b: Path, rtol: float | None, atol: float | None, strict: bool, as_json: bool) -> None:
     """Compare two recordings; exit 0 if equal within tolerance, 1 if different, 2 on error."""
-    from .diff import DEFAULT_ATOL, DEFAULT_RTOL, diff_recordings
+    from .formats.compare import DEFAULT_ATOL, DEFAULT_RTOL, diff_recordings
 
     report = diff_recordings(a, b, rtol=DEFAULT_RTOL if rtol is None else rtol,
                              atol=DEFAULT_ATOL if atol is None else atol, strict=strict)

@@ -180,7 +180,7 @@ def build_gallery(
     """
     from . import render as rendering
     from .planner import plan
-    from .record.rerun_sink import RerunRecorder
+    from .formats.rrd.recorder import RerunRecorder
     from .scenario import load_scenario
 
     began = time.perf_counter()

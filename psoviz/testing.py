@@ -30,7 +30,7 @@ import sys
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
-from .diff import DEFAULT_ATOL, DEFAULT_RTOL, DiffReport, diff_recordings
+from .formats.compare import DEFAULT_ATOL, DEFAULT_RTOL, DiffReport, diff_recordings
 from .errors import InputError
 
 __all__ = [
@@ -84,7 +84,7 @@ def record_mcap(
     ``observers`` run before the recorder on every iteration.
     """
     from .planner import plan
-    from .record.mcap_sink import McapRecorder
+    from .formats.mcap.recorder import McapRecorder
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -14,7 +14,7 @@ import pytest
 from click.testing import CliRunner
 
 from psoviz.cli import main
-from psoviz.record.info import recording_info
+from psoviz.formats.info import recording_info
 
 from conftest import SCENARIOS
 

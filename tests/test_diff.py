@@ -13,10 +13,11 @@ from click.testing import CliRunner
 
 import psoviz
 from psoviz.cli import main
-from psoviz.diff import DEFAULT_ATOL, DEFAULT_RTOL, diff_recordings
+from psoviz.formats.compare import DEFAULT_ATOL, DEFAULT_RTOL, diff_recordings
 from psoviz.errors import InputError, RecordingError
-from psoviz.record import schema as S
-from psoviz.record.mcap_sink import McapRecorder
+from psoviz.formats.mcap import schema as S
+from psoviz.formats.rrd import schema as R
+from psoviz.formats.mcap.recorder import McapRecorder
 from psoviz.testing import assert_recordings_match, record_mcap
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -199,9 +200,9 @@ def test_recordings_with_different_record_every_are_compared_where_both_have_the
 
 
 def test_the_fast_decoder_reads_what_the_standard_protobuf_decoder_reads(runs) -> None:
-    from psoviz.diff import _flatten
-    from psoviz.record.mcap_diff import _McapSide
-    from psoviz.record.mcap_read import iter_records
+    from psoviz.formats.compare import _flatten
+    from psoviz.formats.mcap.diff import _McapSide
+    from psoviz.formats.mcap.reader import iter_records
 
     topics = [S.TOPIC_SWARM, S.TOPIC_GBEST, S.TOPIC_METRICS, S.TOPIC_EVENTS, S.TOPIC_SUMMARY]
     with _McapSide(runs["base"]) as side:
@@ -334,7 +335,7 @@ def test_assert_recordings_match_fails_with_the_diff_report_as_its_message(runs,
 
 @pytest.fixture(scope="module")
 def rrd_runs(tmp_path_factory: pytest.TempPathFactory, optimum: psoviz.Optimum) -> dict[str, Path]:
-    from psoviz.record.rerun_sink import RerunRecorder
+    from psoviz.formats.rrd.recorder import RerunRecorder
 
     folder = tmp_path_factory.mktemp("rrd")
     paths = {"base": folder / "base.rrd", "again": folder / "again.rrd", "seed1": folder / "seed1.rrd",
@@ -355,7 +356,7 @@ def test_identical_rrd_runs_compare_equal(rrd_runs) -> None:
 def test_rrd_runs_with_different_seeds_differ_from_the_initial_swarm(rrd_runs) -> None:
     report = diff_recordings(rrd_runs["base"], rrd_runs["seed1"])
     assert not report.equal
-    assert (report.first.iteration, report.first.topic, report.first.particle) == (0, S.SWARM_PATHS, 0)
+    assert (report.first.iteration, report.first.topic, report.first.particle) == (0, R.SWARM_PATHS, 0)
     assert report.metadata["seed"] == (0, 1)
     assert "first divergence: iteration 0, particle 0, world/swarm/paths strips[1].x" in report.text()  # [0] is the start
     assert cli(rrd_runs["base"], rrd_runs["seed1"]).exit_code == 1
@@ -363,8 +364,8 @@ def test_rrd_runs_with_different_seeds_differ_from_the_initial_swarm(rrd_runs) -
 
 def test_rrd_runs_with_a_changed_c1_first_differ_at_iteration_2(rrd_runs) -> None:
     report = diff_recordings(rrd_runs["base"], rrd_runs["c1"])
-    assert report.first.iteration == 2 and report.first.topic == S.SWARM_PATHS
-    assert report.fields[f"{S.SWARM_VELOCITIES} Arrows2D:vectors"].first == 2
+    assert report.first.iteration == 2 and report.first.topic == R.SWARM_PATHS
+    assert report.fields[f"{R.SWARM_VELOCITIES} Arrows2D:vectors"].first == 2
 
 
 def test_an_rrd_that_is_not_a_recording_is_an_error(tmp_path, rrd_runs) -> None:
@@ -387,10 +388,10 @@ def test_an_rrd_of_another_application_is_an_error(tmp_path, rrd_runs) -> None:
 
 
 def test_rrd_runs_with_different_record_every_are_compared_where_both_have_the_swarm(tmp_path, rrd_runs, optimum) -> None:
-    from psoviz.record.rerun_sink import RerunRecorder
+    from psoviz.formats.rrd.recorder import RerunRecorder
 
     psoviz.plan(small_scenario(), observers=[RerunRecorder(tmp_path / "every5.rrd", record_every=5)], optimum=optimum)
     report = diff_recordings(rrd_runs["base"], tmp_path / "every5.rrd")
     assert not report.equal and report.first is None, report.text()
     assert "record_every differs (1 vs 5)" in report.text()
-    assert report.counts[S.SWARM_PATHS] == (ITERATIONS + 1, 9)
+    assert report.counts[R.SWARM_PATHS] == (ITERATIONS + 1, 9)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from psoviz.record import schema as S
+from psoviz.formats.mcap import schema as S
 from psoviz.testing import (
     GOLDEN_DIR,
     GOLDEN_PSO,
@@ -21,7 +21,7 @@ from psoviz.testing import (
     golden_path,
     main,
 )
-from psoviz.record.mcap_read import mcap_info
+from psoviz.formats.mcap.reader import mcap_info
 
 
 @pytest.mark.parametrize("name", GOLDEN_SCENARIOS)

@@ -13,7 +13,7 @@ from click.testing import CliRunner
 
 from psoviz.cli import main
 from psoviz.outputs import file_stem, printable
-from psoviz.record.info import recording_info
+from psoviz.formats.info import recording_info
 
 from conftest import SCENARIOS
 

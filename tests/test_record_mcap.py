@@ -14,10 +14,10 @@ import pytest
 import psoviz
 from psoviz import interrupts
 from psoviz.errors import RecordingError
-from psoviz.record import mcap_encode, mcap_sink
-from psoviz.record import schema as S
-from psoviz.record.mcap_read import iter_records, mcap_info, open_mcap, read_metadata, read_run
-from psoviz.record.mcap_sink import McapRecorder
+from psoviz.formats.mcap import encode as mcap_encode, recorder as mcap_sink
+from psoviz.formats.mcap import schema as S
+from psoviz.formats.mcap.reader import iter_records, mcap_info, open_mcap, read_metadata, read_run
+from psoviz.formats.mcap.recorder import McapRecorder
 
 ROOT = Path(__file__).resolve().parent.parent
 PARTICLES, ITERATIONS = 20, 30
@@ -445,7 +445,7 @@ def test_an_mcap_file_that_psoviz_did_not_write_is_a_recording_error(tmp_path):
 
 def test_importing_psoviz_and_its_mcap_modules_does_not_import_mcap_or_protobuf():
     code = (
-        "import sys, psoviz, psoviz.record.mcap_sink, psoviz.record.mcap_read; "
+        "import sys, psoviz, psoviz.formats.mcap.recorder, psoviz.formats.mcap.reader; "
         "print(sorted(m for m in sys.modules if m.split('.')[0] in ('mcap', 'mcap_protobuf', 'google', 'foxglove_schemas_protobuf', 'zstandard', 'lz4')))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)

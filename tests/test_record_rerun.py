@@ -17,9 +17,9 @@ import rerun  # noqa: F401
 import psoviz  # noqa: E402
 from psoviz.cost import make_cost  # noqa: E402
 from psoviz.errors import InputError, RecordingError  # noqa: E402
-from psoviz.record import schema  # noqa: E402
-from psoviz.record.rerun_sink import RerunRecorder, cost_height, recording_id  # noqa: E402
-from psoviz.record.rrd_read import (  # noqa: E402
+from psoviz.formats.rrd import schema  # noqa: E402
+from psoviz.formats.rrd.recorder import RerunRecorder, cost_height, recording_id  # noqa: E402
+from psoviz.formats.rrd.reader import (  # noqa: E402
     gbest_cost_series,
     recorded_iterations,
     rrd_info,
@@ -128,7 +128,7 @@ def test_record_every_keeps_the_first_and_the_last_iteration(tmp_path):
 
 
 def test_a_swarm_too_big_for_a_block_is_sent_one_iteration_at_a_time(tmp_path, monkeypatch):
-    from psoviz.record import rerun_sink
+    from psoviz.formats.rrd import recorder as rerun_sink
 
     monkeypatch.setattr(rerun_sink, "SWARM_BLOCK_BYTES", 1)  # every snapshot is over budget
     path = tmp_path / "huge.rrd"
@@ -153,7 +153,7 @@ def test_a_failed_run_leaves_no_file(tmp_path):
 
 def test_a_file_cut_off_by_a_killed_process_can_still_be_inspected_and_rendered(tmp_path):
     # What a SIGKILL leaves: the temporary file of an open stream, written so far, with no footer.
-    from psoviz.render.info import read_recording_info
+    from psoviz.formats.rrd.recording_info import read_recording_info
 
     class CopyMidRun:
         def __init__(self, recorder):
@@ -294,7 +294,7 @@ def test_the_swarm_sinks_onto_the_floor_as_its_cost_nears_the_optimum():
 
 
 def test_importing_psoviz_does_not_import_rerun():
-    code = "import sys, psoviz, psoviz.record.rerun_sink, psoviz.record.rrd_read; print('rerun' in sys.modules)"
+    code = "import sys, psoviz, psoviz.formats.rrd.recorder, psoviz.formats.rrd.reader; print('rerun' in sys.modules)"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=CLI_ENV, timeout=60)
     assert done.stdout.strip() == "False", done.stderr
 
@@ -323,7 +323,7 @@ def test_a_process_that_dies_leaves_a_partial_file_readable_and_marked_incomplet
 import os, sys
 sys.path.insert(0, {str(ROOT)!r})
 import psoviz
-from psoviz.record.rerun_sink import RerunRecorder
+from psoviz.formats.rrd.recorder import RerunRecorder
 s = psoviz.load_scenario({str(ROOT / "scenarios" / "three_obstacles.yaml")!r}).with_pso(particles=10, iterations=100)
 def die(state):
     if state.iteration == 70:

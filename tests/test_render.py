@@ -17,7 +17,7 @@ import pytest
 
 import psoviz
 from psoviz import InputError, RecordingError
-from psoviz.record import schema
+from psoviz.formats.rrd import schema
 from psoviz.render import (
     VIEWS,
     NoAdapterError,
@@ -34,7 +34,7 @@ from psoviz.render import (
 )
 
 from PIL import Image
-from psoviz.record import rerun_scene, rerun_sink
+from psoviz.formats.rrd import scene as rerun_scene, recorder as rerun_sink
 
 ROOT = Path(__file__).resolve().parents[1]
 SIZE = (1600, 900)

@@ -2,12 +2,12 @@
 
 One concept a module:
 
-- :mod:`.info`: what a picture needs to know about a recording (:class:`RecordingInfo`);
-- :mod:`.blueprints`: one blueprint per view, and the 3D camera;
+- :mod:`psoviz.formats.rrd`: what a picture needs to know about a recording
+  (:class:`RecordingInfo`), one blueprint per view and the 3D camera;
 - :mod:`.headless`: the headless viewer process, started, fed and reached with a client
   (:func:`check_renderer`);
 - :mod:`.viewer`: one view of one recording shot at any iteration (:class:`Viewer`), the
-  one module that decides what the viewer shows (STYLE.md, point 12);
+  one module that decides what the viewer shows;
 - :mod:`.figures`: the entry points, :func:`render` (PNGs) and :func:`animate` (GIFs).
 
 Without any Vulkan adapter the viewer cannot render; that becomes :class:`NoAdapterError`,
@@ -24,9 +24,9 @@ Example::
 from __future__ import annotations
 
 from ..errors import NoAdapterError, RenderError
-from .blueprints import VIEWS, blueprint, camera_3d, view_name
+from ..formats.rrd.blueprint import VIEWS, blueprint, camera_3d, view_name
 from .figures import animate, frame_iterations, make_gif, render
-from .info import RecordingInfo, read_recording_info
+from ..formats.rrd.recording_info import RecordingInfo, read_recording_info
 from ..rerun_binary import rerun_command
 from .headless import INSTALL_HINT, check_renderer
 from .viewer import DEFAULT_SIZE, MAX_SIZE, Viewer
@@ -44,7 +44,6 @@ __all__ = [
     "make_gif",
     "read_recording_info",
     "render",
-    # Public before the split as well, though not listed: the CLI and tests import rerun_command.
     "DEFAULT_SIZE",
     "INSTALL_HINT",
     "MAX_SIZE",

@@ -8,8 +8,8 @@ from pathlib import Path
 from typing import Iterable, Sequence
 
 from ..errors import InputError
-from .blueprints import VIEWS
-from .info import RecordingInfo, _check_iteration, read_recording_info
+from ..formats.rrd.blueprint import VIEWS
+from ..formats.rrd.recording_info import RecordingInfo, _check_iteration, read_recording_info
 from .viewer import DEFAULT_SIZE, Viewer, _check_size, _pillow
 
 __all__ = ["animate", "frame_iterations", "make_gif", "render"]

@@ -33,10 +33,10 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError, RenderError
-from ..record import schema
-from .blueprints import VIEWS, blueprint, view_name
+from ..formats.rrd import schema
+from ..formats.rrd.blueprint import VIEWS, blueprint, view_name
 from .headless import HeadlessViewer, png_size
-from .info import RecordingInfo, _check_iteration, read_recording_info
+from ..formats.rrd.recording_info import RecordingInfo, _check_iteration, read_recording_info
 
 __all__ = ["DEFAULT_SIZE", "MAX_SIZE", "Viewer"]
 

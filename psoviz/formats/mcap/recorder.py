@@ -2,19 +2,19 @@
 
 Usage::
 
-    from psoviz.record.mcap_sink import McapRecorder
+    from psoviz.formats.mcap.recorder import McapRecorder
     result = psoviz.plan(scenario, observers=[McapRecorder(Path("run.mcap"))])
 
-Topics, message schemas and timestamps are data in :mod:`psoviz.record.schema`
+Topics, message schemas and timestamps are data in :mod:`psoviz.formats.mcap.schema`
 and documented in docs/recording-format.md. In short:
 
 * psoviz's own messages (``/psoviz/run``, ``/psoviz/swarm``, ``/psoviz/gbest``,
   ``/psoviz/metrics``, ``/psoviz/summary``) use a Protobuf schema built at run
-  time from :data:`~psoviz.record.schema.PROTO_MESSAGES` and embedded in the
+  time from :data:`~psoviz.formats.mcap.schema.PROTO_MESSAGES` and embedded in the
   file, so the ``mcap`` reader with ``mcap_protobuf``'s decoder reads it with no
   psoviz code. ``/psoviz/swarm`` is encoded by hand (packed doubles straight
   from numpy buffers, byte for byte what Protobuf writes), about 5x faster than
-  filling Protobuf objects. The encoders are in :mod:`psoviz.record.mcap_encode`.
+  filling Protobuf objects. The encoders are in :mod:`psoviz.formats.mcap.encode`.
 * Foxglove messages for viewers: the waypoints as a ``foxglove.PointCloud``,
   the world and the global best's path as ``foxglove.SceneUpdate`` (drawn by
   Foxglove) and again as dotted point clouds (drawn by Rerun, which does not
@@ -34,15 +34,15 @@ import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, BinaryIO
 
-from ..interrupts import HeldInterrupts, signals_deferred
-from ..errors import InputError, RecordingError
-from ..outputs import PartialFile
+from ...interrupts import HeldInterrupts, signals_deferred
+from ...errors import InputError, RecordingError
+from ...outputs import PartialFile
 from . import schema as S
-from .mcap_encode import Encoders
+from .encode import Encoders
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..planner import Result, RunInfo
-    from ..pso import SwarmState
+    from ...planner import Result, RunInfo
+    from ...pso import SwarmState
 
 __all__ = ["McapRecorder", "COMPRESSIONS", "DEFAULT_COMPRESSION", "CHUNK_SIZE"]
 
@@ -280,7 +280,7 @@ def _number(x: float) -> str:
 
 
 def _run_metadata(result: Result, swarm_messages: int) -> dict[str, str]:
-    from ..planner import versions
+    from ...planner import versions
 
     s = result.scenario
     data = {

@@ -2,7 +2,7 @@
 
 Usage::
 
-    from psoviz.record.mcap_read import iter_records, mcap_info
+    from psoviz.formats.mcap.reader import iter_records, mcap_info
 
     for record in iter_records("run.mcap", topics=["/psoviz/swarm"]):
         record.iteration, record.data["positions"]  # (n, K, 2) float64, exactly as recorded
@@ -29,7 +29,7 @@ from typing import Any, BinaryIO, Iterable, Iterator, NamedTuple
 
 import numpy as np
 
-from ..errors import RecordingError
+from ...errors import RecordingError
 from . import schema as S
 
 __all__ = ["McapRecording", "Record", "iter_records", "mcap_info", "open_mcap", "read_metadata", "read_run"]

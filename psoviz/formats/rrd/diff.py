@@ -2,12 +2,12 @@
 
 Example::
 
-    from psoviz.record.rrd_diff import diff_rrd
+    from psoviz.formats.rrd.diff import diff_rrd
 
     report = diff_rrd(Path("a.rrd"), Path("b.rrd"))
     print(report.text())
 
-The same report as the MCAP diff (:class:`psoviz.diff.DiffReport`), built from
+The same report as the MCAP diff (:class:`psoviz.formats.compare.DiffReport`), built from
 what the ``.rrd`` holds:
 
 * metadata: the resolved scenario (``run/scenario``) and ``run/status``'s seed,
@@ -15,7 +15,7 @@ what the ``.rrd`` holds:
   with ``strict``;
 * every temporal entity on the ``iteration`` timeline, row by row (rows matched
   by iteration, then by order within it), every component element by element
-  with the tolerances of :mod:`psoviz.diff`;
+  with the tolerances of :mod:`psoviz.formats.compare`;
 * the run's outcome in ``run/status`` (status, stop reason, iterations, final
   gbest): compared last, as static data.
 
@@ -36,11 +36,11 @@ from typing import Any
 
 import numpy as np
 
-from ..diff import (
+from ..compare import (
     DEFAULT_ATOL, DEFAULT_RTOL, DiffReport, Divergence, FieldStats, RecordComparer, compare_arrays, metadata_differences,
 )
 from . import schema
-from .rrd_columns import METADATA_FIELDS, RrdColumns, aligned
+from .columns import METADATA_FIELDS, RrdColumns, aligned
 
 __all__ = ["diff_rrd"]
 

@@ -1,10 +1,10 @@
 """MCAP message encoders: psoviz's Protobuf schema and the bytes of every message.
 
 :class:`Encoders` builds psoviz's message classes from
-:data:`~psoviz.record.schema.PROTO_MESSAGES` and the Foxglove messages for
+:data:`~psoviz.formats.mcap.schema.PROTO_MESSAGES` and the Foxglove messages for
 viewers; the hot messages (``/psoviz/swarm``, the waypoint clouds, the global
 best's SceneUpdate) are encoded by hand, byte for byte what Protobuf writes.
-:class:`~psoviz.record.mcap_sink.McapRecorder` writes what they return.
+:class:`~psoviz.formats.mcap.recorder.McapRecorder` writes what they return.
 mcap, protobuf and the Foxglove schemas are imported on first use.
 """
 
@@ -17,12 +17,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..errors import RecordingError
+from ...errors import RecordingError
 from . import schema as S
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..planner import Result, RunInfo
-    from ..pso import SwarmState
+    from ...planner import Result, RunInfo
+    from ...pso import SwarmState
 
 __all__ = ["Encoders", "psoviz_file_descriptor"]
 
@@ -156,7 +156,7 @@ class Encoders:
 
     def run(self, run: RunInfo, record_every: int) -> bytes:
         s = run.scenario
-        from ..cost import CostTerms
+        from ...cost import CostTerms
 
         message = self.ps["Run"](
             format_version=S.MCAP_FORMAT_VERSION,
@@ -392,7 +392,7 @@ def _dotted(corners: np.ndarray, step: float) -> np.ndarray:
 
 
 def psoviz_file_descriptor(descriptor_pb2: Any) -> Any:
-    """The FileDescriptorProto of psoviz's messages, from :data:`~psoviz.record.schema.PROTO_MESSAGES`."""
+    """The FileDescriptorProto of psoviz's messages, from :data:`~psoviz.formats.mcap.schema.PROTO_MESSAGES`."""
     proto = descriptor_pb2.FileDescriptorProto(name=S.PROTO_FILE, package=S.PROTO_PACKAGE, syntax="proto3")
     for name, fields in S.PROTO_MESSAGES.items():
         message = proto.message_type.add(name=name)

@@ -41,14 +41,14 @@ def build_recorders(
             raise RecordingError(f"{out_dir}: cannot create the output directory ({exc.strerror})") from None
     sinks: list[Any] = []
     if rrd or spawn or connect:
-        from .rerun_sink import RerunRecorder
+        from .rrd.recorder import RerunRecorder
 
         sinks.append(
             RerunRecorder(rrd_path, spawn=spawn, connect=connect,
                           record_every=record_every)
         )
     if mcap:
-        from .mcap_sink import McapRecorder
+        from .mcap.recorder import McapRecorder
 
         sinks.append(McapRecorder(mcap_path, record_every=record_every))
     return sinks

@@ -6,8 +6,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..errors import InputError, RecordingError
-from ..record import schema
+from ...errors import InputError, RecordingError
+from . import schema
 
 __all__ = ["RecordingInfo", "read_recording_info"]
 
@@ -33,7 +33,7 @@ def read_recording_info(recording: str | Path) -> RecordingInfo:
     from the map border (``schema.MAP_BORDER``). Raises
     :class:`~psoviz.errors.RecordingError` for a file that is not a psoviz recording.
     """
-    from ..record.rrd_read import open_rrd
+    from .reader import open_rrd
 
     path = Path(recording)
     if not path.is_file():

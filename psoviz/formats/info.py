@@ -17,14 +17,14 @@ def recording_info(path: Path) -> dict[str, Any]:
         raise RecordingError(f"{path}: no such file")
     suffix = path.suffix.lower()
     if suffix == ".mcap":
-        from .mcap_read import mcap_info
+        from .mcap.reader import mcap_info
 
         raw = mcap_info(path)
         streams = {c["topic"]: c["messages"] for c in raw["channels"]}
         status = "complete" if raw["complete"] else "interrupted"
         gbest_length = raw["path_length"]
     elif suffix == ".rrd":
-        from .rrd_read import rrd_info
+        from .rrd.reader import rrd_info
 
         raw = rrd_info(path)
         if not raw["psoviz"]:

@@ -2,7 +2,7 @@
 
 Example::
 
-    from psoviz.record.rerun_sink import RerunRecorder
+    from psoviz.formats.rrd.recorder import RerunRecorder
     result = psoviz.plan(scenario, observers=[RerunRecorder(Path("run.rrd"))])
 
 Everything is sent on an explicit :class:`rerun.RecordingStream` (never the
@@ -13,7 +13,7 @@ bounded and there is no ``log`` call per particle or per iteration.
 
 The file is written under a unique temporary name (``run.rrd.XXXXXXXX.partial``,
 created exclusively) and renamed when the run closes; a failed run leaves nothing. Entity paths are defined in
-:mod:`psoviz.record.schema` and documented in docs/recording-format.md.
+:mod:`psoviz.formats.rrd.schema` and documented in docs/recording-format.md.
 """
 
 from __future__ import annotations
@@ -26,15 +26,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..errors import InputError, RecordingError
-from ..outputs import PartialFile
-from ..rerun_binary import has_display, rerun_command
+from ...errors import InputError, RecordingError
+from ...outputs import PartialFile
+from ...rerun_binary import has_display, rerun_command
 from . import schema
-from .rerun_scene import default_blueprint, log_static
+from .scene import default_blueprint, log_static
 
 if TYPE_CHECKING:  # rerun is imported lazily: `import psoviz` stays light
-    from ..planner import Result, RunInfo
-    from ..pso import SwarmState
+    from ...planner import Result, RunInfo
+    from ...pso import SwarmState
 
 __all__ = ["RerunRecorder", "cost_height", "default_blueprint", "recording_id"]
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from ..errors import InputError
-from ..record import schema
-from .info import RecordingInfo
+from ...errors import InputError
+from . import schema
+from .recording_info import RecordingInfo
 
 __all__ = ["VIEWS", "blueprint", "camera_3d", "view_name"]
 

@@ -1,6 +1,6 @@
 """A psoviz ``.rrd`` as columns: each temporal entity's rows, chunk by chunk, in iteration order.
 
-What :mod:`psoviz.record.rrd_diff` compares, read through Rerun's own reader
+What :mod:`psoviz.formats.rrd.diff` compares, read through Rerun's own reader
 (``rerun.chunk.RrdReader``; needs ``datafusion``)::
 
     left, right = RrdColumns(a), RrdColumns(b)
@@ -20,9 +20,9 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from ..errors import RecordingError
+from ...errors import RecordingError
 from . import schema
-from .rrd_read import _fail as failure, _first_line, open_rrd  # one wording for Rerun reader errors
+from .reader import _fail as failure, _first_line, open_rrd  # one wording for Rerun reader errors
 
 __all__ = ["METADATA_FIELDS", "RrdColumns", "aligned", "failure"]
 

@@ -2,12 +2,12 @@
 
 Example::
 
-    from psoviz.record.mcap_diff import diff_mcap
+    from psoviz.formats.mcap.diff import diff_mcap
 
     report = diff_mcap(Path("golden.mcap"), Path("new.mcap"))
     print(report.text())
 
-Both files are validated by :func:`psoviz.record.mcap_read.open_mcap` (magic,
+Both files are validated by :func:`psoviz.formats.mcap.reader.open_mcap` (magic,
 footer, summary CRC, psoviz profile, format version) and must have psoviz's
 channels; then their messages stream in iteration order through the ``mcap``
 library's seeking reader (chunk CRCs checked), one iteration of each file in
@@ -16,7 +16,7 @@ topic in the iteration). Byte-identical messages of the same schema are equal
 and not decoded; the others are decoded straight from the Protobuf wire format
 with the schema embedded in each file (packed doubles become
 ``numpy.frombuffer`` views, not a Python float per value) and compared by
-:class:`psoviz.diff.RecordComparer`.
+:class:`psoviz.formats.compare.RecordComparer`.
 
 Compared: ``/psoviz/swarm``, ``/psoviz/gbest``, ``/psoviz/metrics``,
 ``/psoviz/events`` and ``/psoviz/summary``, every field. The Foxglove channels
@@ -38,11 +38,11 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from ..diff import DEFAULT_ATOL, DEFAULT_RTOL, DiffReport, RecordComparer, metadata_differences
-from ..errors import RecordingError
+from ..compare import DEFAULT_ATOL, DEFAULT_RTOL, DiffReport, RecordComparer, metadata_differences
+from ...errors import RecordingError
 from . import schema as S
-from .mcap_read import _SHAPES, open_mcap  # _SHAPES: (message type, field) -> array shape
-from .mcap_read import _short as _reason  # one wording for reader errors
+from .reader import _SHAPES, open_mcap  # _SHAPES: (message type, field) -> array shape
+from .reader import _short as _reason  # one wording for reader errors
 
 __all__ = ["diff_mcap"]
 
@@ -399,7 +399,7 @@ def _varint(data: bytes, pos: int) -> tuple[int, int]:
 
 
 def _psoviz_layout(schema_name: str, data: dict[str, Any]) -> dict[str, Any]:
-    """Arrays in their shapes and named values by name, as :mod:`psoviz.record.mcap_read` gives them."""
+    """Arrays in their shapes and named values by name, as :mod:`psoviz.formats.mcap.reader` gives them."""
 
     if not schema_name.startswith(S.PROTO_PACKAGE + "."):
         return data

@@ -3,7 +3,7 @@
 :func:`log_static` logs the 2D map (occupancy image, grid, border, obstacles, start, goal,
 optimal path), the 3D floor and obstacle blocks, and the constant styling of the
 per-iteration entities, once, as static data; :func:`default_blueprint` is the layout the
-recording opens with. Both are used by :class:`~psoviz.record.rerun_sink.RerunRecorder`;
+recording opens with. Both are used by :class:`~psoviz.formats.rrd.recorder.RerunRecorder`;
 rerun (and yaml) are imported on first use.
 """
 
@@ -18,7 +18,7 @@ import numpy as np
 from . import schema
 
 if TYPE_CHECKING:  # rerun is imported lazily: `import psoviz` stays light
-    from ..planner import RunInfo
+    from ...planner import RunInfo
 
 __all__ = ["default_blueprint", "log_static"]
 

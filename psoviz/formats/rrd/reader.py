@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import RecordingError
+from ...errors import RecordingError
 from . import schema
 
 __all__ = [

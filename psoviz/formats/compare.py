@@ -2,7 +2,7 @@
 
 Usage::
 
-    from psoviz.diff import diff_recordings
+    from psoviz.formats.compare import diff_recordings
 
     report = diff_recordings("golden.mcap", "new.mcap")
     report.equal          # True within tolerance
@@ -33,9 +33,9 @@ are bit-reproducible for a given numpy (IEEE + - * / and sqrt, no BLAS, no
 threads), so ``rtol=0, atol=0`` catches both.
 
 This module holds the report and the comparison of decoded records; reading
-the files is in :func:`psoviz.record.mcap_diff.diff_mcap` (streamed, bounded
+the files is in :func:`psoviz.formats.mcap.diff.diff_mcap` (streamed, bounded
 memory, byte-identical messages not decoded) and
-:func:`psoviz.record.rrd_diff.diff_rrd` (Rerun's reader).
+:func:`psoviz.formats.rrd.diff.diff_rrd` (Rerun's reader).
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 
 __all__ = ["DEFAULT_RTOL", "DEFAULT_ATOL", "Divergence", "FieldStats", "DiffReport", "diff_recordings"]
 
@@ -399,11 +399,11 @@ def diff_recordings(a: str | Path, b: str | Path, *, rtol: float = DEFAULT_RTOL,
         raise InputError(f"tolerances must be non-negative numbers, got rtol={rtol}, atol={atol}")
     kinds = {Path(a).suffix.lower(), Path(b).suffix.lower()}
     if kinds == {".mcap"}:
-        from .record.mcap_diff import diff_mcap
+        from .mcap.diff import diff_mcap
 
         return diff_mcap(Path(a), Path(b), rtol=rtol, atol=atol, strict=strict)
     if kinds == {".rrd"}:
-        from .record.rrd_diff import diff_rrd
+        from .rrd.diff import diff_rrd
 
         return diff_rrd(Path(a), Path(b), rtol=rtol, atol=atol, strict=strict)
     raise InputError(f"diff compares two .mcap or two .rrd files, got {Path(a).name} and {Path(b).name}")

@@ -1,0 +1,1 @@
+"""The MCAP recording (.mcap): schema, encoders, recorder, decoder, reader, diff."""

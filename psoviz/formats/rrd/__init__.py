@@ -1,0 +1,1 @@
+"""The Rerun recording (.rrd): schema, recorder, static scene, blueprints, reader, diff."""
