@@ -38,12 +38,12 @@ ROOT = Path(__file__).resolve().parent.parent
 
 _CHILD = r"""
 import json, resource, sys, time
-import numpy, mcap.reader, psoviz.formats.compare
+import numpy, mcap.reader, psoviz.formats
 if sys.argv[1] == "-":
     print(json.dumps({"seconds": 0.0, "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
     raise SystemExit
 began = time.perf_counter()
-report = psoviz.formats.compare.diff_recordings(sys.argv[1], sys.argv[2])
+report = psoviz.formats.diff_recordings(sys.argv[1], sys.argv[2])
 seconds = time.perf_counter() - began
 print(json.dumps({"seconds": seconds, "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
                   "equal": report.equal, "first": report.first.describe() if report.first else None,
@@ -72,7 +72,8 @@ def sensitivity(directory: Path) -> None:
     import numpy as np
 
     import psoviz
-    from psoviz.formats.compare import DEFAULT_ATOL, DEFAULT_RTOL, diff_recordings
+    from psoviz.formats import diff_recordings
+    from psoviz.formats.compare import DEFAULT_ATOL, DEFAULT_RTOL
     from psoviz.testing import GOLDEN_SCENARIOS, record_mcap
 
     directory.mkdir(parents=True, exist_ok=True)

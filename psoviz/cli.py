@@ -306,7 +306,8 @@ def info(recording: Path, as_json: bool) -> None:
 @click.option("--json", "as_json", is_flag=True, help="Print the report as one JSON object.")
 def diff(a: Path, b: Path, rtol: float | None, atol: float | None, strict: bool, as_json: bool) -> None:
     """Compare two recordings; exit 0 if equal within tolerance, 1 if different, 2 on error."""
-    from .formats.compare import DEFAULT_ATOL, DEFAULT_RTOL, diff_recordings
+    from .formats import diff_recordings
+    from .formats.compare import DEFAULT_ATOL, DEFAULT_RTOL
 
     report = diff_recordings(a, b, rtol=DEFAULT_RTOL if rtol is None else rtol,
                              atol=DEFAULT_ATOL if atol is None else atol, strict=strict)
@@ -335,7 +336,10 @@ def _size(text: str) -> tuple[int, int]:
 def render(recording: Path, view: str, iteration: str, size: str, out_dir: Path, gif_frames: int | None) -> None:
     """Render PNG figures of a .rrd RECORDING with the real Rerun viewer, headless."""
     from . import render as rendering
+    from .formats import format_of
 
+    if not format_of(recording).renders:
+        raise InputError(f"{recording}: psoviz render draws .rrd recordings (the .mcap of the same run has no views)")
     if iteration == "last":
         at = None
     elif iteration.isdigit():
@@ -360,8 +364,11 @@ def view(recording: Path, web: bool, port: int, grpc_port: int) -> None:
     import subprocess
     from urllib.parse import quote
 
+    from .formats import format_of
+
     if not recording.exists():
         raise InputError(f"{recording}: no such file")
+    format_of(recording)  # the viewer opens every format psoviz writes, and nothing else is offered it
     from .rerun_binary import has_display, rerun_command
 
     if not web and not has_display():

@@ -30,7 +30,8 @@ import sys
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
-from .formats.compare import DEFAULT_ATOL, DEFAULT_RTOL, DiffReport, diff_recordings
+from .formats import diff_recordings
+from .formats.compare import DEFAULT_ATOL, DEFAULT_RTOL, DiffReport
 from .errors import InputError
 
 __all__ = [

@@ -13,7 +13,8 @@ from click.testing import CliRunner
 
 import psoviz
 from psoviz.cli import main
-from psoviz.formats.compare import DEFAULT_ATOL, DEFAULT_RTOL, diff_recordings
+from psoviz.formats import diff_recordings
+from psoviz.formats.compare import DEFAULT_ATOL, DEFAULT_RTOL
 from psoviz.errors import InputError, RecordingError
 from psoviz.formats.mcap import schema as S
 from psoviz.formats.rrd import schema as R
@@ -199,15 +200,18 @@ def test_recordings_with_different_record_every_are_compared_where_both_have_the
     assert report.counts[S.TOPIC_SWARM] == (ITERATIONS + 1, 9)
 
 
-def test_the_fast_decoder_reads_what_the_standard_protobuf_decoder_reads(runs) -> None:
-    from psoviz.formats.compare import _flatten
-    from psoviz.formats.mcap.diff import _McapSide
+@pytest.mark.parametrize("topics", [
+    [S.TOPIC_SWARM, S.TOPIC_GBEST, S.TOPIC_METRICS, S.TOPIC_EVENTS, S.TOPIC_SUMMARY],
+    None,  # every topic: the run, the Foxglove point clouds and scenes too
+], ids=["compared topics", "every topic"])
+def test_the_fast_decoder_reads_what_the_standard_protobuf_decoder_reads(runs, topics) -> None:
+    from psoviz.formats.compare import flatten
     from psoviz.formats.mcap.reader import iter_records
 
-    topics = [S.TOPIC_SWARM, S.TOPIC_GBEST, S.TOPIC_METRICS, S.TOPIC_EVENTS, S.TOPIC_SUMMARY]
-    with _McapSide(runs["base"]) as side:
-        fast = [(t, i, dict(_flatten(side.decode(t, data)))) for t, i, _, data in side.messages(topics)]
-    standard = [(r.topic, r.iteration, dict(_flatten(r.data))) for r in iter_records(runs["base"], topics)]
+    from mcap_reference import standard_records
+
+    fast = [(r.topic, r.iteration, dict(flatten(r.data))) for r in iter_records(runs["base"], topics)]
+    standard = [(t, i, dict(flatten(data))) for t, i, data in standard_records(runs["base"], topics)]
     assert [(t, i, list(d)) for t, i, d in fast] == [(t, i, list(d)) for t, i, d in standard]
     for (_, _, x), (_, _, y) in zip(fast, standard):
         for name in x:

@@ -157,7 +157,7 @@ def test_mcap_info_summarizes_scenario_seed_progress_result_and_channels(recorde
     assert info["gbest_cost"] == result.cost and info["path_length"] == result.path_length
     assert info["complete"] is True and info["interrupted"] is False
     assert info["stop_reason"] == "iteration limit"
-    assert info["file_size"] == path.stat().st_size
+    assert info["bytes"] == path.stat().st_size
     counts = {c["topic"]: c["messages"] for c in info["channels"]}
     assert counts[S.TOPIC_SWARM] == counts[S.TOPIC_GBEST] == len(states)
     assert set(counts) == set(S.MCAP_TOPICS)

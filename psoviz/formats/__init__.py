@@ -1,18 +1,67 @@
-"""Recorders: sinks that turn a run's snapshots into files and live views.
+"""Recording formats: one table from file suffix to format, and the sinks a run writes.
 
-:func:`build_recorders` is the one place that turns output options into sinks;
-the heavy libraries (rerun, mcap) are imported only when a sink is built.
+Each format is a package with its schema, recorder, reader and diff (:mod:`.rrd`,
+:mod:`.mcap`); what does not depend on the format is beside them (:mod:`.compare`, the
+diff report; :mod:`.lifecycle`, the recorders' shared file handling). :data:`FORMATS` is
+the one place that maps a suffix to a format: ``psoviz info``, ``diff``, ``view`` and
+``render`` all go through :func:`format_of`. :func:`build_recorders` is the one place that
+turns output options into sinks. The heavy libraries (rerun, mcap) are imported only when
+a format's function or a sink is used.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
-from ..errors import RecordingError
+from ..errors import InputError, RecordingError
 from ..outputs import check_outputs, file_stem
+from . import mcap, rrd
+from .compare import DEFAULT_ATOL, DEFAULT_RTOL, DiffReport
 
-__all__ = ["build_recorders"]
+__all__ = ["FORMATS", "Format", "build_recorders", "diff_recordings", "format_of"]
+
+
+@dataclass(frozen=True)
+class Format:
+    """What psoviz does with one kind of recording."""
+
+    name: str  # "rrd", "mcap": the suffix without its dot
+    streams: str  # what ``psoviz info`` lists per stream: "entities" or "channels"
+    summary: Callable[[Path], dict[str, Any]]  # the facts ``psoviz info`` shows
+    diff: Callable[..., DiffReport]  # (a, b, rtol=, atol=, strict=)
+    renders: bool  # ``psoviz render`` draws it with the headless viewer
+
+
+FORMATS: dict[str, Format] = {
+    ".mcap": Format("mcap", "channels", mcap.summary, mcap.diff, renders=False),
+    ".rrd": Format("rrd", "entities", rrd.summary, rrd.diff, renders=True),
+}
+
+
+def format_of(path: Path) -> Format:
+    """The format of ``path`` by its suffix; an :class:`~psoviz.errors.InputError` naming it otherwise."""
+    found = FORMATS.get(Path(path).suffix.lower())
+    if found is None:
+        raise InputError(f"{path}: expected a {' or '.join(FORMATS)} recording")
+    return found
+
+
+def diff_recordings(a: str | Path, b: str | Path, *, rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL,
+                    strict: bool = False) -> DiffReport:
+    """Compare two recordings of the same format (two .mcap or two .rrd files).
+
+    Raises :class:`~psoviz.errors.RecordingError` (exit code 2 in the CLI) when a file is
+    missing, corrupt, truncated or not a psoviz recording, and
+    :class:`~psoviz.errors.InputError` for negative tolerances or mixed formats.
+    """
+    if not (rtol >= 0 and atol >= 0):  # also refuses NaN
+        raise InputError(f"tolerances must be non-negative numbers, got rtol={rtol}, atol={atol}")
+    kinds = {FORMATS.get(Path(p).suffix.lower()) for p in (a, b)}
+    if len(kinds) != 1 or None in kinds:
+        raise InputError(f"diff compares two .mcap or two .rrd files, got {Path(a).name} and {Path(b).name}")
+    return kinds.pop().diff(Path(a), Path(b), rtol=rtol, atol=atol, strict=strict)
 
 
 def build_recorders(

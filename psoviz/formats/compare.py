@@ -2,7 +2,7 @@
 
 Usage::
 
-    from psoviz.formats.compare import diff_recordings
+    from psoviz.formats import diff_recordings
 
     report = diff_recordings("golden.mcap", "new.mcap")
     report.equal          # True within tolerance
@@ -32,8 +32,8 @@ the algorithm from one-ulp platform noise: they are the same size. psoviz runs
 are bit-reproducible for a given numpy (IEEE + - * / and sqrt, no BLAS, no
 threads), so ``rtol=0, atol=0`` catches both.
 
-This module holds the report and the comparison of decoded records; reading
-the files is in :func:`psoviz.formats.mcap.diff.diff_mcap` (streamed, bounded
+This module holds the report and the comparison of decoded records, whatever
+the format; reading the files is in :func:`psoviz.formats.mcap.diff.diff_mcap` (streamed, bounded
 memory, byte-identical messages not decoded) and
 :func:`psoviz.formats.rrd.diff.diff_rrd` (Rerun's reader).
 """
@@ -47,9 +47,11 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from ..errors import InputError
 
-__all__ = ["DEFAULT_RTOL", "DEFAULT_ATOL", "Divergence", "FieldStats", "DiffReport", "diff_recordings"]
+__all__ = [
+    "DEFAULT_RTOL", "DEFAULT_ATOL", "MISSING", "Divergence", "FieldStats", "DiffReport", "RecordComparer",
+    "compare_arrays", "flatten", "metadata_differences",
+]
 
 DEFAULT_RTOL = 1e-9
 DEFAULT_ATOL = 1e-12
@@ -277,14 +279,14 @@ def compare_arrays(x: np.ndarray, y: np.ndarray, rtol: float, atol: float) -> tu
     return bad, max_abs, max_rel
 
 
-def _flatten(data: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
+def flatten(data: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
     """(field path, leaf) pairs of a decoded record, arrays kept whole."""
     if isinstance(data, dict):
         for key in data:  # message field order: positions before velocities before costs
-            yield from _flatten(data[key], f"{prefix}.{key}" if prefix else str(key))
+            yield from flatten(data[key], f"{prefix}.{key}" if prefix else str(key))
     elif isinstance(data, (list, tuple)) and data and isinstance(data[0], dict):
         for i, item in enumerate(data):
-            yield from _flatten(item, f"{prefix}[{i}]")
+            yield from flatten(item, f"{prefix}[{i}]")
     else:
         yield prefix, data
 
@@ -317,7 +319,7 @@ class RecordComparer:
         self.report = report
 
     def compare(self, topic: str, iteration: int | None, a: dict[str, Any], b: dict[str, Any]) -> None:
-        left, right = dict(_flatten(a)), dict(_flatten(b))
+        left, right = dict(flatten(a)), dict(flatten(b))
         for name in list(left) + [k for k in right if k not in left]:
             if name not in left or name not in right:
                 self.differ(topic, iteration, name, left.get(name, MISSING), right.get(name, MISSING))
@@ -373,7 +375,7 @@ def _comparable(value: Any) -> Any:
 
 def metadata_differences(run_a: dict[str, Any], run_b: dict[str, Any], skip: tuple[str, ...] = ()) -> Iterator[tuple[str, Any, Any]]:
     """(key, a, b) for every flattened metadata field that differs."""
-    flat_a, flat_b = ({k: v for k, v in _flatten(run) if k not in skip} for run in (run_a, run_b))
+    flat_a, flat_b = ({k: v for k, v in flatten(run) if k not in skip} for run in (run_a, run_b))
     for key in sorted(set(flat_a) | set(flat_b)):
         x, y = flat_a.get(key, MISSING), flat_b.get(key, MISSING)
         if isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
@@ -382,28 +384,3 @@ def metadata_differences(run_a: dict[str, Any], run_b: dict[str, Any], skip: tup
             same = x == y
         if not same:
             yield key, x, y
-
-
-# --- entry point -------------------------------------------------------------------------
-
-
-def diff_recordings(a: str | Path, b: str | Path, *, rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL,
-                    strict: bool = False) -> DiffReport:
-    """Compare two recordings of the same kind (two .mcap or two .rrd files).
-
-    Raises :class:`~psoviz.errors.RecordingError` (exit code 2 in the CLI) when a file is
-    missing, corrupt, truncated or not a psoviz recording, and
-    :class:`~psoviz.errors.InputError` for negative tolerances or mixed kinds.
-    """
-    if not (rtol >= 0 and atol >= 0):  # also refuses NaN
-        raise InputError(f"tolerances must be non-negative numbers, got rtol={rtol}, atol={atol}")
-    kinds = {Path(a).suffix.lower(), Path(b).suffix.lower()}
-    if kinds == {".mcap"}:
-        from .mcap.diff import diff_mcap
-
-        return diff_mcap(Path(a), Path(b), rtol=rtol, atol=atol, strict=strict)
-    if kinds == {".rrd"}:
-        from .rrd.diff import diff_rrd
-
-        return diff_rrd(Path(a), Path(b), rtol=rtol, atol=atol, strict=strict)
-    raise InputError(f"diff compares two .mcap or two .rrd files, got {Path(a).name} and {Path(b).name}")

@@ -1,4 +1,4 @@
-"""``psoviz info``: one summary for either kind of recording."""
+"""``psoviz info``: one summary, the same keys for every format of recording."""
 
 from __future__ import annotations
 
@@ -6,53 +6,27 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import RecordingError
+from . import FORMATS, format_of
 from ..outputs import printable
 
 __all__ = ["recording_info", "format_info"]
 
 
 def recording_info(path: Path) -> dict[str, Any]:
-    """The same keys for .mcap and .rrd: scenario, seed, particles, iterations, status, final gbest, streams, size."""
+    """The same keys for every format: scenario, seed, particles, iterations, status, final gbest, streams, size."""
     if not path.exists():
         raise RecordingError(f"{path}: no such file")
-    suffix = path.suffix.lower()
-    if suffix == ".mcap":
-        from .mcap.reader import mcap_info
-
-        raw = mcap_info(path)
-        streams = {c["topic"]: c["messages"] for c in raw["channels"]}
-        status = "complete" if raw["complete"] else "interrupted"
-        gbest_length = raw["path_length"]
-    elif suffix == ".rrd":
-        from .rrd.reader import rrd_info
-
-        raw = rrd_info(path)
-        if not raw["psoviz"]:
-            raise RecordingError(f"{path}: a Rerun recording, but not one psoviz wrote (no run status)")
-        streams = {entity: row["rows"] for entity, row in raw["entities"].items()}
-        status = raw["status"]
-        gbest_length = raw["gbest_length"]
-    else:
-        raise RecordingError(f"{path}: expected a .mcap or .rrd recording")
+    kind = format_of(path)
+    facts = kind.summary(path)
     return {
         "file": str(path),
-        "format": suffix[1:],
+        "format": kind.name,
         "bytes": path.stat().st_size,
-        "scenario": raw["scenario"],
-        "seed": raw["seed"],
-        "particles": raw["particles"],
-        "waypoints": raw["waypoints"],
-        "record_every": raw["record_every"],
-        "iterations": raw["iterations"],
-        "iterations_recorded": raw["iterations_recorded"],
-        "status": status,
-        "complete": status == "complete",
-        "stop_reason": raw["stop_reason"],
-        "gbest_cost": raw["gbest_cost"],
-        "gbest_length": gbest_length,
-        "optimal_length": raw["optimal_length"],
-        "collision_free": raw["collision_free"],
-        "streams": streams,
+        **{key: facts[key] for key in ("scenario", "seed", "particles", "waypoints", "record_every", "iterations",
+                                       "iterations_recorded", "status")},
+        "complete": facts["status"] == "complete",
+        **{key: facts[key] for key in ("stop_reason", "gbest_cost", "gbest_length", "optimal_length",
+                                       "collision_free", "streams")},
     }
 
 
@@ -65,7 +39,7 @@ def _value(value: Any) -> str:
 
 
 def format_info(info: dict[str, Any]) -> str:
-    kind = "channels" if info["format"] == "mcap" else "entities"
+    kind = FORMATS[f".{info['format']}"].streams
     lines = [
         f"{printable(info['file'])} ({info['format']}, {info['bytes']:,} bytes)",
         f"  scenario        {printable(_value(info['scenario']))}, seed {_value(info['seed'])}",

@@ -9,13 +9,11 @@ Example::
 
 Both files are validated by :func:`psoviz.formats.mcap.reader.open_mcap` (magic,
 footer, summary CRC, psoviz profile, format version) and must have psoviz's
-channels; then their messages stream in iteration order through the ``mcap``
-library's seeking reader (chunk CRCs checked), one iteration of each file in
-memory. Messages are matched by iteration, then by (topic, n-th message of that
+channels; then their messages stream in iteration order through the same
+reader (chunk CRCs checked), one iteration of each file in memory. Messages are matched by iteration, then by (topic, n-th message of that
 topic in the iteration). Byte-identical messages of the same schema are equal
-and not decoded; the others are decoded straight from the Protobuf wire format
-with the schema embedded in each file (packed doubles become
-``numpy.frombuffer`` views, not a Python float per value) and compared by
+and not decoded; the others are decoded by :mod:`psoviz.formats.mcap.decode`
+(the wire format, with the schema embedded in each file) and compared by
 :class:`psoviz.formats.compare.RecordComparer`.
 
 Compared: ``/psoviz/swarm``, ``/psoviz/gbest``, ``/psoviz/metrics``,
@@ -30,30 +28,25 @@ message differs, in ~75 MB of resident memory (~70 MB of it the imports).
 
 from __future__ import annotations
 
-import struct
-from dataclasses import dataclass
 from itertools import groupby
 from pathlib import Path
 from typing import Any, Iterator
 
-import numpy as np
 
 from ..compare import DEFAULT_ATOL, DEFAULT_RTOL, DiffReport, RecordComparer, metadata_differences
 from ...errors import RecordingError
 from . import schema as S
-from .reader import _SHAPES, open_mcap  # _SHAPES: (message type, field) -> array shape
-from .reader import _short as _reason  # one wording for reader errors
+from .reader import open_mcap
 
 __all__ = ["diff_mcap"]
 
 
 class _McapSide:
-    """One MCAP file: validated by the psoviz reader, streamed raw by the mcap library."""
+    """One MCAP file, validated and streamed by the psoviz reader, with psoviz's channels."""
 
     def __init__(self, path: Path):
         self.path = path
         self.recording = open_mcap(path)  # magic, footer, CRC, profile, /psoviz/run, format version
-        self._file = None
         try:
             summary = self.recording.summary
             self.channels = {c.topic: c for c in summary.channels.values()}
@@ -64,43 +57,18 @@ class _McapSide:
             self.run = self.recording.run()
             self.counts = self.recording.message_counts()
             self.final = self.recording.final_summary() or {}
-            from mcap.reader import SeekingReader
-
-            self._file = open(path, "rb")
-            self._reader = SeekingReader(self._file, validate_crcs=True)
         except BaseException:
             self.close()
             raise
-        self._types: dict[int, _ProtoTypes] = {}
 
     def messages(self, topics: list[str]) -> Iterator[tuple[str, int, Any, bytes]]:
         """(topic, iteration, schema, raw bytes) in iteration order, file order within one."""
-        try:
-            for schema, channel, message in self._reader.iter_messages(topics=topics, log_time_order=True):
-                yield channel.topic, message.log_time // S.MCAP_NS_PER_ITERATION, schema, message.data
-        except RecordingError:
-            raise
-        except Exception as exc:  # noqa: BLE001 - CRC mismatch, bad compression, cut-off chunk
-            raise RecordingError(f"{self.path}: corrupt MCAP data ({_reason(exc)})") from None
+        return self.recording.messages(topics)
 
     def decode(self, topic: str, data: bytes) -> dict[str, Any]:
-        schema = self.schemas.get(topic)
-        channel = self.channels[topic]
-        if schema is None or channel.message_encoding != "protobuf" or schema.encoding != "protobuf":
-            return {"bytes": data}
-        if schema.id not in self._types:
-            self._types[schema.id] = _ProtoTypes.parse(schema.data, self.path)
-        try:
-            return _psoviz_layout(schema.name, self._types[schema.id].decode(schema.name, data))
-        except RecordingError:
-            raise
-        except Exception as exc:  # noqa: BLE001 - malformed wire data
-            raise RecordingError(f"{self.path}: undecodable {topic} message ({_reason(exc)})") from None
+        return self.recording.decode(topic, self.schemas.get(topic), data)
 
     def close(self) -> None:
-        if self._file is not None:
-            self._file.close()
-            self._file = None
         self.recording.close()
 
     def __enter__(self) -> "_McapSide":
@@ -220,198 +188,3 @@ def _pairs(stream_a: Iterator[Any], stream_b: Iterator[Any]) -> Iterator[tuple[i
             slots = list(a[1]) + [s for s in b[1] if s not in a[1]]
             yield a[0], [(slot[0], a[1].get(slot), b[1].get(slot)) for slot in slots]
             a, b = next(left, None), next(right, None)
-
-
-# --- Protobuf wire format, decoded with the schema embedded in the file ------------------
-
-_DOUBLE, _FLOAT, _INT64, _UINT64, _INT32, _FIXED64, _FIXED32, _BOOL, _STRING = 1, 2, 3, 4, 5, 6, 7, 8, 9
-_GROUP, _MESSAGE, _BYTES, _UINT32, _ENUM, _SFIXED32, _SFIXED64, _SINT32, _SINT64 = 10, 11, 12, 13, 14, 15, 16, 17, 18
-_VARINT_TYPES = {_INT64, _UINT64, _INT32, _BOOL, _UINT32, _ENUM, _SINT32, _SINT64}
-_FIXED = {_DOUBLE: "<f8", _FLOAT: "<f4", _FIXED64: "<u8", _FIXED32: "<u4", _SFIXED32: "<i4", _SFIXED64: "<i8"}
-_STRUCT = {_DOUBLE: "<d", _FLOAT: "<f", _FIXED64: "<Q", _FIXED32: "<I", _SFIXED32: "<i", _SFIXED64: "<q"}
-
-
-@dataclass(frozen=True)
-class _Field:
-    name: str
-    type: int
-    repeated: bool
-    type_name: str  # message or enum, fully qualified without the leading dot
-
-
-class _ProtoTypes:
-    """The message layouts of one FileDescriptorSet, and a decoder of the wire format.
-
-    Packed ``repeated double`` fields become read-only ``numpy.frombuffer`` views of the
-    message bytes: decoding a whole swarm costs a few array headers, not a Python float
-    per value.
-    """
-
-    def __init__(self, messages: dict[str, dict[int, _Field]], enums: dict[str, dict[int, str]]):
-        self.messages = messages
-        self.enums = enums
-
-    @classmethod
-    def parse(cls, schema_data: bytes, path: Path) -> "_ProtoTypes":
-        from google.protobuf import descriptor_pb2
-
-        try:
-            files = descriptor_pb2.FileDescriptorSet.FromString(schema_data)
-        except Exception as exc:  # noqa: BLE001
-            raise RecordingError(f"{path}: unreadable Protobuf schema ({_reason(exc)})") from None
-        messages: dict[str, dict[int, _Field]] = {}
-        enums: dict[str, dict[int, str]] = {}
-
-        def add_enum(prefix: str, enum: Any) -> None:
-            values: dict[int, str] = {}
-            for v in enum.value:
-                values.setdefault(v.number, v.name)
-            enums[f"{prefix}{enum.name}"] = values
-
-        def add_message(prefix: str, message: Any) -> None:
-            name = f"{prefix}{message.name}"
-            messages[name] = {
-                f.number: _Field(f.name, f.type, f.label == f.LABEL_REPEATED, f.type_name.lstrip("."))
-                for f in message.field
-            }
-            for nested in message.nested_type:
-                add_message(name + ".", nested)
-            for enum in message.enum_type:
-                add_enum(name + ".", enum)
-
-        for file in files.file:
-            prefix = f"{file.package}." if file.package else ""
-            for message in file.message_type:
-                add_message(prefix, message)
-            for enum in file.enum_type:
-                add_enum(prefix, enum)
-        return cls(messages, enums)
-
-    def decode(self, type_name: str, data: bytes, start: int = 0, end: int | None = None) -> dict[str, Any]:
-        fields = self.messages.get(type_name)
-        if fields is None:
-            raise RecordingError(f"message type {type_name} is not in the file's schema")
-        end = len(data) if end is None else end
-        out: dict[str, Any] = {}
-        lists: dict[str, list[Any]] = {}
-        for f in fields.values():  # descriptor order, defaults first (proto3 omits them on the wire)
-            out[f.name] = self._default(f)
-        pos = start
-        while pos < end:
-            key, pos = _varint(data, pos)
-            number, wire = key >> 3, key & 7
-            if wire == 0:
-                value, pos = _varint(data, pos)
-                span = None
-            elif wire == 1:
-                span, pos = (pos, pos + 8), pos + 8
-            elif wire == 5:
-                span, pos = (pos, pos + 4), pos + 4
-            elif wire == 2:
-                length, pos = _varint(data, pos)
-                span, pos = (pos, pos + length), pos + length
-            else:
-                raise ValueError(f"unsupported wire type {wire} (field {number})")
-            if pos > end:
-                raise ValueError(f"field {number} runs past the end of the message")
-            f = fields.get(number)
-            if f is None:
-                continue  # unknown field: written by a newer schema
-            if f.repeated and wire == 2 and f.type not in (_STRING, _BYTES, _MESSAGE):
-                out[f.name] = self._packed(f, data, *span)
-                continue
-            value = self._scalar(f, data, value if span is None else span)
-            if f.repeated:
-                lists.setdefault(f.name, []).append(value)
-            else:
-                out[f.name] = value
-        for name, values in lists.items():
-            f = next(x for x in fields.values() if x.name == name)
-            out[name] = np.array(values, dtype=_FIXED[f.type]) if f.type in (_DOUBLE, _FLOAT) else values
-        return out
-
-    def _default(self, f: _Field) -> Any:
-        if f.repeated:
-            return np.zeros(0, dtype=_FIXED[f.type]) if f.type in (_DOUBLE, _FLOAT) else []
-        if f.type == _MESSAGE:
-            return None
-        if f.type == _STRING:
-            return ""
-        if f.type == _BYTES:
-            return b""
-        if f.type == _BOOL:
-            return False
-        if f.type == _ENUM:
-            return self.enums.get(f.type_name, {}).get(0, 0)
-        return 0.0 if f.type in (_DOUBLE, _FLOAT) else 0
-
-    def _scalar(self, f: _Field, data: bytes, value: Any) -> Any:
-        if f.type in _VARINT_TYPES:
-            return self._varint_value(f, value)
-        start, stop = value
-        if f.type in _FIXED:
-            number = struct.unpack_from(_STRUCT[f.type], data, start)[0]
-            return float(number) if f.type in (_DOUBLE, _FLOAT) else int(number)
-        if f.type == _STRING:
-            return bytes(data[start:stop]).decode("utf-8")
-        if f.type == _BYTES:
-            return bytes(data[start:stop])
-        if f.type == _MESSAGE:
-            return self.decode(f.type_name, data, start, stop)
-        raise ValueError(f"unsupported field type {f.type} ({f.name})")
-
-    def _varint_value(self, f: _Field, value: int) -> Any:
-        if f.type == _BOOL:
-            return bool(value)
-        if f.type in (_SINT32, _SINT64):
-            return (value >> 1) ^ -(value & 1)
-        if f.type in (_INT32, _INT64, _ENUM) and value >= 1 << 63:
-            value -= 1 << 64
-        if f.type == _ENUM:
-            return self.enums.get(f.type_name, {}).get(value, value)
-        return value
-
-    def _packed(self, f: _Field, data: bytes, start: int, stop: int) -> Any:
-        if f.type in _FIXED:
-            dtype = np.dtype(_FIXED[f.type])
-            if (stop - start) % dtype.itemsize:
-                raise ValueError(f"packed field {f.name} is not a whole number of values")
-            return np.frombuffer(data, dtype=dtype, count=(stop - start) // dtype.itemsize, offset=start)
-        values = []
-        pos = start
-        while pos < stop:
-            value, pos = _varint(data, pos)
-            values.append(self._varint_value(f, value))
-        return values
-
-
-def _varint(data: bytes, pos: int) -> tuple[int, int]:
-    result = shift = 0
-    while True:
-        byte = data[pos]
-        pos += 1
-        result |= (byte & 0x7F) << shift
-        if not byte & 0x80:
-            return result, pos
-        shift += 7
-        if shift > 63:
-            raise ValueError("varint longer than 10 bytes")
-
-
-def _psoviz_layout(schema_name: str, data: dict[str, Any]) -> dict[str, Any]:
-    """Arrays in their shapes and named values by name, as :mod:`psoviz.formats.mcap.reader` gives them."""
-
-    if not schema_name.startswith(S.PROTO_PACKAGE + "."):
-        return data
-    n, k = data.get("particles", 0), data.get("waypoints", 0)
-    for (name, fname), shape in _SHAPES.items():
-        if name == schema_name and isinstance(data.get(fname), np.ndarray):
-            try:
-                data[fname] = data[fname].reshape(tuple({"n": n, "k": k}.get(d, d) for d in shape))
-            except ValueError:
-                pass  # inconsistent sizes: compared flat, the shape difference is reported
-    if schema_name == "psoviz.Swarm":
-        data["terms"] = {t["name"]: t["values"] for t in data.get("terms", [])}
-    elif schema_name == "psoviz.Metrics":
-        data.update({v["name"]: v["value"] for v in data.pop("other", [])})
-    return data

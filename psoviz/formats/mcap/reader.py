@@ -9,9 +9,10 @@ Usage::
 
     mcap_info("run.mcap")["complete"]
 
-Messages are decoded with the schemas embedded in the file (the standard
-``mcap_protobuf`` decoder), not with psoviz's own definitions, so this reads
-what any other tool would. Records stream: one chunk is in memory at a time.
+Messages are decoded with the schemas embedded in the file, not with psoviz's
+own definitions, by :mod:`psoviz.formats.mcap.decode` (packed doubles become
+read-only numpy views of the message bytes). Records stream: one chunk is in
+memory at a time.
 
 Every problem with the file (missing, not MCAP, truncated, corrupt, an MCAP
 that psoviz did not write) raises :class:`~psoviz.errors.RecordingError` with
@@ -20,17 +21,16 @@ one line naming the path.
 
 from __future__ import annotations
 
-import json
 import os
 import struct
 import zlib
 from pathlib import Path
 from typing import Any, BinaryIO, Iterable, Iterator, NamedTuple
 
-import numpy as np
-
 from ...errors import RecordingError
+from ..failures import short_reason
 from . import schema as S
+from .decode import ProtoTypes, psoviz_layout
 
 __all__ = ["McapRecording", "Record", "iter_records", "mcap_info", "open_mcap", "read_metadata", "read_run"]
 
@@ -38,18 +38,6 @@ _MAGIC = b"\x89MCAP0\r\n"
 _FOOTER_OPCODE = 0x02
 _FOOTER_SIZE = 1 + 8 + 8 + 8 + 4  # opcode, length, summary_start, summary_offset_start, summary_crc
 
-# (message type, field) -> shape of the flattened packed doubles; "n" and "k" come from the message.
-_SHAPES: dict[tuple[str, str], tuple[Any, ...]] = {
-    ("psoviz.Swarm", "positions"): ("n", "k", 2),
-    ("psoviz.Swarm", "velocities"): ("n", "k", 2),
-    ("psoviz.Swarm", "pbest_positions"): ("n", "k", 2),
-    ("psoviz.GlobalBest", "position"): (-1, 2),
-    ("psoviz.GlobalBest", "path"): (-1, 2),
-    ("psoviz.Summary", "path"): (-1, 2),
-    ("psoviz.Run", "obstacles"): (-1, 4),
-    ("psoviz.Run", "optimum_path"): (-1, 2),
-}
-_POINT_TYPES = {1: "u1", 2: "i1", 3: "<u2", 4: "<i2", 5: "<u4", 6: "<i4", 7: "<f4", 8: "<f8"}
 
 
 class Record(NamedTuple):
@@ -68,9 +56,8 @@ class McapRecording:
         self._file = _open_checked(self.path)
         try:
             from mcap.reader import SeekingReader
-            from mcap_protobuf.decoder import DecoderFactory
 
-            self._reader = SeekingReader(self._file, validate_crcs=True, decoder_factories=[DecoderFactory()])
+            self._reader = SeekingReader(self._file, validate_crcs=True)
             self.header = self._reader.get_header()
             self.summary = self._reader.get_summary()
         except RecordingError:
@@ -78,11 +65,13 @@ class McapRecording:
             raise
         except ImportError as exc:
             self.close()
-            raise RecordingError(f"reading MCAP needs the packages mcap and mcap-protobuf-support ({exc.name} is missing)") from None
+            raise RecordingError(f"reading MCAP needs the packages mcap and protobuf ({exc.name} is missing)") from None
         except Exception as exc:  # noqa: BLE001 - any failure to parse the index is a corrupt file
             self.close()
-            raise RecordingError(f"{self.path}: corrupt MCAP file ({_short(exc)})") from None
+            raise RecordingError(f"{self.path}: corrupt MCAP file ({short_reason(exc)})") from None
         topics = {c.topic: c for c in (self.summary.channels.values() if self.summary else ())}
+        self.channels = topics
+        self._types: dict[int, ProtoTypes] = {}  # schema id -> its message layouts
         if self.header.profile != S.MCAP_PROFILE or S.TOPIC_RUN not in topics:
             self.close()
             profile = self.header.profile or "none"
@@ -101,17 +90,35 @@ class McapRecording:
 
     # --- reading ---------------------------------------------------------------------
 
-    def records(self, topics: Iterable[str] | None = None) -> Iterator[Record]:
-        """Decoded records in log-time (iteration) order, file order within an iteration."""
+    def messages(self, topics: Iterable[str] | None = None) -> Iterator[tuple[str, int, Any, bytes]]:
+        """(topic, iteration, schema, raw bytes) in log-time (iteration) order, file order within one."""
         wanted = None if topics is None else list(topics)
         try:
-            for schema, channel, message, decoded in self._reader.iter_decoded_messages(topics=wanted, log_time_order=True):
-                name = schema.name if schema is not None else ""
-                yield Record(channel.topic, message.log_time // S.MCAP_NS_PER_ITERATION, _to_data(name, decoded))
+            for schema, channel, message in self._reader.iter_messages(topics=wanted, log_time_order=True):
+                yield channel.topic, message.log_time // S.MCAP_NS_PER_ITERATION, schema, message.data
         except RecordingError:
             raise
-        except Exception as exc:  # noqa: BLE001 - CRC mismatch, bad compression, undecodable message
-            raise RecordingError(f"{self.path}: corrupt MCAP data ({_short(exc)})") from None
+        except Exception as exc:  # noqa: BLE001 - CRC mismatch, bad compression, cut-off chunk
+            raise RecordingError(f"{self.path}: corrupt MCAP data ({short_reason(exc)})") from None
+
+    def decode(self, topic: str, schema: Any, data: bytes) -> dict[str, Any]:
+        """One message's fields as plain data and arrays (see :func:`~.decode.psoviz_layout`)."""
+        channel = self.channels.get(topic)
+        if schema is None or schema.encoding != "protobuf" or (channel and channel.message_encoding != "protobuf"):
+            return {"bytes": data}
+        if schema.id not in self._types:
+            self._types[schema.id] = ProtoTypes.parse(schema.data, self.path)
+        try:
+            return psoviz_layout(schema.name, self._types[schema.id].decode(schema.name, data))
+        except RecordingError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - malformed wire data
+            raise RecordingError(f"{self.path}: undecodable {topic} message ({short_reason(exc)})") from None
+
+    def records(self, topics: Iterable[str] | None = None) -> Iterator[Record]:
+        """Decoded records in log-time (iteration) order, file order within an iteration."""
+        for topic, iteration, schema, data in self.messages(topics):
+            yield Record(topic, iteration, self.decode(topic, schema, data))
 
     def run(self) -> dict[str, Any]:
         """The ``/psoviz/run`` message: scenario (as a dict), seed, versions, optimum, ..."""
@@ -129,7 +136,7 @@ class McapRecording:
                 if record.name == S.MCAP_RUN_METADATA:
                     return dict(record.metadata)
         except Exception as exc:  # noqa: BLE001
-            raise RecordingError(f"{self.path}: corrupt MCAP metadata ({_short(exc)})") from None
+            raise RecordingError(f"{self.path}: corrupt MCAP metadata ({short_reason(exc)})") from None
         return {}
 
     def final_summary(self) -> dict[str, Any] | None:
@@ -157,8 +164,8 @@ class McapRecording:
         encodings = {c.topic: c.message_encoding for c in self.summary.channels.values()}
         complete = meta.get("complete") == "true" and bool(final and final.get("complete"))
         return {
-            "path": str(self.path),
-            "file_size": self.path.stat().st_size,
+            "file": str(self.path),
+            "bytes": self.path.stat().st_size,
             "format": "mcap",
             "format_version": run.get("format_version"),
             "scenario": run.get("scenario_name"),
@@ -235,11 +242,6 @@ def mcap_info(path: str | os.PathLike[str]) -> dict[str, Any]:
 # --- validation --------------------------------------------------------------------------
 
 
-def _short(exc: BaseException) -> str:
-    text = str(exc).strip().splitlines()
-    return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
-
-
 def _open_checked(path: Path) -> BinaryIO:
     """Open the file if it looks like a whole MCAP: magic at both ends, a footer whose CRC matches."""
     try:
@@ -276,67 +278,3 @@ def _open_checked(path: Path) -> BinaryIO:
     except BaseException:
         file.close()
         raise
-
-
-# --- decoding ----------------------------------------------------------------------------
-
-
-def _is_repeated(field: Any) -> bool:
-    flag = getattr(field, "is_repeated", None)
-    return bool(flag) if flag is not None else field.label == field.LABEL_REPEATED
-
-
-def _message_dict(message: Any) -> dict[str, Any]:
-    """Every field of a Protobuf message (defaults included): doubles as float64 arrays."""
-    out: dict[str, Any] = {}
-    for field in message.DESCRIPTOR.fields:
-        value = getattr(message, field.name)
-        if _is_repeated(field):
-            if field.type == field.TYPE_MESSAGE:
-                out[field.name] = [_message_dict(v) for v in value]
-            elif field.type in (field.TYPE_DOUBLE, field.TYPE_FLOAT):
-                out[field.name] = np.array(value, dtype=np.float64)
-            elif field.type == field.TYPE_ENUM:
-                out[field.name] = [field.enum_type.values_by_number[v].name for v in value]
-            else:
-                out[field.name] = list(value)
-        elif field.type == field.TYPE_MESSAGE:
-            out[field.name] = _message_dict(value) if message.HasField(field.name) else None
-        elif field.type == field.TYPE_ENUM:
-            enum = field.enum_type.values_by_number.get(value)
-            out[field.name] = enum.name if enum is not None else value
-        else:
-            out[field.name] = value
-    return out
-
-
-def _to_data(schema_name: str, message: Any) -> dict[str, Any]:
-    data = _message_dict(message)
-    if schema_name.startswith(S.PROTO_PACKAGE + "."):
-        n, k = data.get("particles", 0), data.get("waypoints", 0)
-        for (name, field), shape in _SHAPES.items():
-            if name == schema_name and field in data:
-                data[field] = data[field].reshape(tuple({"n": n, "k": k}.get(d, d) for d in shape))
-        if schema_name == "psoviz.Swarm":
-            data["terms"] = {t["name"]: t["values"] for t in data["terms"]}
-        elif schema_name == "psoviz.Metrics":
-            data.update({v["name"]: v["value"] for v in data.pop("other")})
-        elif schema_name == "psoviz.Run":
-            data["scenario"] = json.loads(data["scenario_json"]) if data["scenario_json"] else {}
-            data["start"], data["goal"] = data["start"].reshape(2), data["goal"].reshape(2)
-    elif schema_name == "foxglove.PointCloud":
-        data = _point_cloud(message)
-    return data
-
-
-def _point_cloud(message: Any) -> dict[str, Any]:
-    """A foxglove.PointCloud as one array per field."""
-    stride = message.point_stride
-    raw = np.frombuffer(message.data, dtype=np.uint8)
-    count = len(raw) // stride if stride else 0
-    rows = raw[: count * stride].reshape(count, stride)
-    out: dict[str, Any] = {"frame_id": message.frame_id}
-    for field in message.fields:
-        dtype = np.dtype(_POINT_TYPES.get(field.type, "u1"))
-        out[field.name] = rows[:, field.offset : field.offset + dtype.itemsize].copy().view(dtype).reshape(count)
-    return out

@@ -1,1 +1,36 @@
-"""The Rerun recording (.rrd): schema, recorder, static scene, blueprints, reader, diff."""
+"""The Rerun recording (.rrd): schema, recorder, static scene, blueprints, reader, diff.
+
+The functions here are what :data:`psoviz.formats.FORMATS` dispatches to; each imports
+its module (and rerun) on first use.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from ...errors import RecordingError
+
+__all__ = ["summary", "diff"]
+
+
+def summary(path: Path) -> dict[str, Any]:
+    """The format-independent facts ``psoviz info`` shows (see :func:`psoviz.formats.info.recording_info`)."""
+    from .reader import rrd_info
+
+    raw = rrd_info(path)
+    if not raw["psoviz"]:
+        raise RecordingError(f"{path}: a Rerun recording, but not one psoviz wrote (no run status)")
+    return {
+        **{key: raw[key] for key in ("scenario", "seed", "particles", "waypoints", "record_every",
+                                     "iterations", "iterations_recorded", "stop_reason", "gbest_cost",
+                                     "gbest_length", "optimal_length", "collision_free", "status")},
+        "streams": {entity: row["rows"] for entity, row in raw["entities"].items()},
+    }
+
+
+def diff(a: Path, b: Path, **tolerances: Any) -> Any:
+    """:func:`psoviz.formats.rrd.diff.diff_rrd`."""
+    from .diff import diff_rrd
+
+    return diff_rrd(a, b, **tolerances)
