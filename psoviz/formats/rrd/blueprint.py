@@ -1,4 +1,9 @@
-"""One blueprint per view: the figure alone, and where the 3D camera looks from."""
+"""Rerun blueprints: the layout a recording opens with, and one per view for figures.
+
+:func:`default_blueprint` is sent with every recording (2D map, 3D scene, metrics, events,
+run); :func:`blueprint` holds one view and no panels, the figure alone, for
+:mod:`psoviz.render`; :func:`camera_3d` is where that 3D view looks from.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +14,7 @@ from ...errors import InputError
 from . import schema
 from .recording_info import RecordingInfo
 
-__all__ = ["VIEWS", "blueprint", "camera_3d", "view_name"]
+__all__ = ["VIEWS", "blueprint", "camera_3d", "default_blueprint", "view_name"]
 
 VIEWS = ("2d", "3d", "metrics")
 
@@ -99,3 +104,78 @@ def blueprint(view: str, info: RecordingInfo) -> Any:
         rrb.TopPanel(state="hidden"),
         auto_views=False,
     )
+
+
+def default_blueprint(scenario: Any, optimal_length: float | None = None) -> Any:
+    """The layout a recording opens with: 2D map | 3D scene over metrics, events and the run.
+
+    With ``optimal_length`` the path-cost plot opens zoomed on [0.98, 1.3] x the optimum
+    (a colliding global best costs 1000 more and would flatten everything else).
+    """
+    import rerun.blueprint as rrb
+
+    w, h = scenario.width, scenario.height
+    extent = max(w, h)
+    margin = 0.04 * extent
+    plots = _metric_plots(optimal_length)
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial2DView(
+                name="Swarm (2D)",
+                origin="/",
+                contents=[f"/{schema.WORLD_2D}/**", f"- /{schema.SWARM_PBEST}", f"- /{schema.SWARM_VELOCITIES}"],
+                visual_bounds=rrb.VisualBounds2D(x_range=[-margin, w + margin], y_range=[-margin, h + margin]),
+            ),
+            rrb.Vertical(
+                rrb.Spatial3DView(
+                    name="Cost landscape (3D)",
+                    origin=f"/{schema.WORLD_3D}",
+                    eye_controls=rrb.EyeControls3D(
+                        position=[w * 0.5 - 0.3 * extent, -0.55 * extent, 0.7 * extent],
+                        look_target=[w * 0.5, h * 0.5, 0.1 * extent],
+                        eye_up=[0.0, 0.0, 1.0],
+                    ),
+                    line_grid=rrb.LineGrid3D(visible=False),
+                ),
+                rrb.Tabs(
+                    rrb.Grid(*plots, grid_columns=2, name="Metrics"),
+                    rrb.TextLogView(name="Events", origin=f"/{schema.EVENTS}"),
+                    rrb.TextDocumentView(name="Run", origin=f"/{schema.RUN}"),
+                    active_tab=0,
+                ),
+                row_shares=[1, 1],
+            ),
+            column_shares=[1, 1],
+        ),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(state="collapsed", timeline=schema.TIMELINE),
+        collapse_panels=False,
+    )
+
+
+
+
+_METRIC_PLOTS = {  # the default blueprint's plots: title -> metrics
+    "Path cost": ("gbest_cost", "gbest_length", "optimal_length"),
+    "Swarm cost": ("mean_cost", "median_cost"),
+    "Search": ("diversity", "mean_speed", "rho"),
+    "Feasible fraction / inertia": ("feasible_fraction", "inertia"),
+}
+
+
+def _metric_plots(optimal_length: float | None) -> list[Any]:
+    import rerun.blueprint as rrb
+
+    zoom = None
+    if optimal_length is not None and math.isfinite(optimal_length) and optimal_length > 0:
+        zoom = rrb.ScalarAxis(range=(0.98 * optimal_length, 1.3 * optimal_length))
+    return [
+        rrb.TimeSeriesView(
+            name=title, origin=f"/{schema.METRICS}",
+            contents=[f"/{schema.metric_path(name)}" for name in names],
+            plot_legend=rrb.PlotLegend(visible=True),
+            axis_y=zoom if title == "Path cost" else None,
+        )
+        for title, names in _METRIC_PLOTS.items()
+    ]

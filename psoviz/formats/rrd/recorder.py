@@ -30,13 +30,14 @@ from ...errors import InputError, RecordingError
 from ...outputs import PartialFile
 from ...rerun_binary import has_display, rerun_command
 from . import schema
-from .scene import default_blueprint, log_static
+from .blueprint import default_blueprint
+from .scene import log_static
 
 if TYPE_CHECKING:  # rerun is imported lazily: `import psoviz` stays light
     from ...planner import Result, RunInfo
     from ...pso import SwarmState
 
-__all__ = ["RerunRecorder", "cost_height", "default_blueprint", "recording_id"]
+__all__ = ["RerunRecorder", "cost_height", "recording_id"]
 
 APPLICATION_ID = "psoviz"
 _MAX_PARTICLES = 65535  # class ids are uint16

@@ -1,17 +1,16 @@
-"""The static Rerun scene: the world a recording shows before the first iteration, and its layout.
+"""The static Rerun scene: the world a recording shows before the first iteration.
 
 :func:`log_static` logs the 2D map (occupancy image, grid, border, obstacles, start, goal,
 optimal path), the 3D floor and obstacle blocks, and the constant styling of the
-per-iteration entities, once, as static data; :func:`default_blueprint` is the layout the
-recording opens with. Both are used by :class:`~psoviz.formats.rrd.recorder.RerunRecorder`;
-rerun (and yaml) are imported on first use.
+per-iteration entities, once, as static data, for
+:class:`~psoviz.formats.rrd.recorder.RerunRecorder`; rerun (and yaml) are imported on first use.
 """
 
 from __future__ import annotations
 
 import struct
 import zlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 
@@ -20,7 +19,7 @@ from . import schema
 if TYPE_CHECKING:  # rerun is imported lazily: `import psoviz` stays light
     from ...planner import RunInfo
 
-__all__ = ["default_blueprint", "log_static"]
+__all__ = ["log_static"]
 
 # Colours (RGB or RGBA, as the suffix says).
 FREE_RGB = (250, 250, 247)
@@ -120,101 +119,41 @@ def _png(image: np.ndarray) -> bytes:
     return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", pixels) + chunk(b"IEND", b"")
 
 
-def default_blueprint(scenario: Any, optimal_length: float | None = None) -> Any:
-    """The layout a recording opens with: 2D map | 3D scene over metrics, events and the run.
-
-    With ``optimal_length`` the path-cost plot opens zoomed on [0.98, 1.3] x the optimum
-    (a colliding global best costs 1000 more and would flatten everything else).
-    """
-    import rerun.blueprint as rrb
-
-    w, h = scenario.width, scenario.height
-    extent = max(w, h)
-    margin = 0.04 * extent
-    series = {
-        "Path cost": ("gbest_cost", "gbest_length", "optimal_length"),
-        "Swarm cost": ("mean_cost", "median_cost"),
-        "Search": ("diversity", "mean_speed", "rho"),
-        "Feasible fraction / inertia": ("feasible_fraction", "inertia"),
-    }
-    zoom = None
-    if optimal_length is not None and np.isfinite(optimal_length) and optimal_length > 0:
-        zoom = rrb.ScalarAxis(range=(0.98 * optimal_length, 1.3 * optimal_length))
-    plots = [
-        rrb.TimeSeriesView(
-            name=title, origin=f"/{schema.METRICS}",
-            contents=[f"/{schema.metric_path(name)}" for name in names],
-            plot_legend=rrb.PlotLegend(visible=True),
-            axis_y=zoom if title == "Path cost" else None,
-        )
-        for title, names in series.items()
-    ]
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Spatial2DView(
-                name="Swarm (2D)",
-                origin="/",
-                contents=[f"/{schema.WORLD_2D}/**", f"- /{schema.SWARM_PBEST}", f"- /{schema.SWARM_VELOCITIES}"],
-                visual_bounds=rrb.VisualBounds2D(x_range=[-margin, w + margin], y_range=[-margin, h + margin]),
-            ),
-            rrb.Vertical(
-                rrb.Spatial3DView(
-                    name="Cost landscape (3D)",
-                    origin=f"/{schema.WORLD_3D}",
-                    eye_controls=rrb.EyeControls3D(
-                        position=[w * 0.5 - 0.3 * extent, -0.55 * extent, 0.7 * extent],
-                        look_target=[w * 0.5, h * 0.5, 0.1 * extent],
-                        eye_up=[0.0, 0.0, 1.0],
-                    ),
-                    line_grid=rrb.LineGrid3D(visible=False),
-                ),
-                rrb.Tabs(
-                    rrb.Grid(*plots, grid_columns=2, name="Metrics"),
-                    rrb.TextLogView(name="Events", origin=f"/{schema.EVENTS}"),
-                    rrb.TextDocumentView(name="Run", origin=f"/{schema.RUN}"),
-                    active_tab=0,
-                ),
-                row_shares=[1, 1],
-            ),
-            column_shares=[1, 1],
-        ),
-        rrb.BlueprintPanel(state="collapsed"),
-        rrb.SelectionPanel(state="collapsed"),
-        rrb.TimePanel(state="collapsed", timeline=schema.TIMELINE),
-        collapse_panels=False,
-    )
-
-
 def log_static(rec: Any, run: RunInfo) -> None:
     """Log the static scene on ``rec``, once: the 2D map, the 3D floor and blocks, the per-iteration
     entities' constant styling, the time series' styling and the scenario document."""
     import rerun as rr
-    import yaml
 
-    s = run.scenario
-    w, h = s.width, s.height
-    extent = max(w, h)
-    n = s.pso.particles
-    log = lambda path, *parts: rec.log(path, *parts, static=True)  # noqa: E731
-
+    n = run.scenario.pso.particles
     colors = _particle_colors(n)
     context = rr.AnnotationContext(
         [rr.AnnotationInfo(id=i, label=f"particle {i}", color=colors[i].tolist()) for i in range(n)]
     )
-    # 2D: y up (the viewer's 2D convention is y down), particle identities.
+    log = lambda path, *parts: rec.log(path, *parts, static=True)  # noqa: E731
+    _log_map(log, run, context)
+    _log_swarm_styling(log, run)
+    _log_scene_3d(log, run, context)
+    _log_series_and_document(log, run)
+
+
+def _log_map(log: Callable[..., None], run: RunInfo, context: Any) -> None:
+    """The 2D map: y up (the viewer's 2D convention is y down), particle identities, the world."""
+    import rerun as rr
+
+    s = run.scenario
+    w, h = s.width, s.height
     log(schema.WORLD_2D, rr.Transform3D(translation=[0.0, h, 0.0], scale=[1.0, -1.0, 1.0]), context)
     image, resolution = _occupancy(s)
     log(schema.MAP_IMAGE, rr.Transform3D(scale=[1.0 / resolution, 1.0 / resolution, 1.0]),
         rr.EncodedImage(contents=_png(image), media_type="image/png", draw_order=-20.0))
-    grid = _segments(w, h, _grid_step(extent))
+    grid = _segments(w, h, _grid_step(max(w, h)))
     if len(grid):
         log(schema.MAP_GRID, rr.LineStrips2D(grid, radii=-0.5, colors=GRID_RGBA, draw_order=-10.0))
     log(schema.MAP_BORDER, rr.LineStrips2D([_rectangle(w, h)], radii=-1.5, colors=BORDER_RGBA, draw_order=-5.0))
     raw = s.obstacle_bounds(inflated=False)
     if len(raw):
-        labels = [f"obstacle {i}" for i in range(len(raw))]
         log(schema.MAP_OBSTACLES, rr.Boxes2D(
-            mins=raw[:, :2], sizes=raw[:, 2:] - raw[:, :2], labels=labels, show_labels=False,
+            mins=raw[:, :2], sizes=raw[:, 2:] - raw[:, :2], labels=_obstacle_labels(raw), show_labels=False,
             colors=OBSTACLE_RGB + (255,), radii=-1.0, draw_order=-4.0))
         if s.clearance > 0:
             inflated = s.obstacle_bounds(inflated=True)
@@ -228,26 +167,45 @@ def log_static(rec: Any, run: RunInfo) -> None:
         log(schema.MAP_OPTIMUM, rr.LineStrips2D(
             [optimum.path.astype(np.float32)], radii=-1.2, colors=OPTIMUM_RGBA, draw_order=25.0,
             labels=f"optimum {optimum.length:.4g} ({optimum.method})", show_labels=False))
-    # Per-iteration entities: constant styling once.
+
+
+def _obstacle_labels(rects: np.ndarray) -> list[str]:
+    return [f"obstacle {i}" for i in range(len(rects))]
+
+
+def _log_swarm_styling(log: Callable[..., None], run: RunInfo) -> None:
+    """The per-iteration 2D entities' constant styling."""
+    import rerun as rr
+
+    n, k = run.scenario.pso.particles, run.scenario.pso.waypoints
     log(schema.SWARM_PATHS, rr.LineStrips2D.from_fields(
         radii=-0.6, draw_order=5.0, class_ids=np.arange(n, dtype=np.uint16)))
     log(schema.SWARM_WAYPOINTS, rr.Points2D.from_fields(
-        radii=-1.6, draw_order=6.0, class_ids=np.repeat(np.arange(n, dtype=np.uint16), s.pso.waypoints)))
+        radii=-1.6, draw_order=6.0, class_ids=np.repeat(np.arange(n, dtype=np.uint16), k)))
     log(schema.SWARM_VELOCITIES, rr.Arrows2D.from_fields(
-        radii=-0.5, draw_order=4.0, class_ids=np.repeat(np.arange(n, dtype=np.uint16), s.pso.waypoints)))
+        radii=-0.5, draw_order=4.0, class_ids=np.repeat(np.arange(n, dtype=np.uint16), k)))
     log(schema.SWARM_PBEST, rr.LineStrips2D.from_fields(radii=-0.5, colors=PBEST_RGBA, draw_order=3.0))
     log(schema.GBEST_PATH, rr.LineStrips2D.from_fields(
         radii=-3.0, colors=GBEST_RGBA, draw_order=20.0, labels="gbest", show_labels=False))
 
-    # 3D: z up, obstacles as blocks on the floor.
+
+def _log_scene_3d(log: Callable[..., None], run: RunInfo, context: Any) -> None:
+    """3D: z up, obstacles as blocks on the floor, the swarm's constant styling."""
+    import rerun as rr
+
+    s, optimum = run.scenario, run.optimum
+    w, h = s.width, s.height
+    extent = max(w, h)
+    n = s.pso.particles
     log(schema.WORLD_3D, rr.ViewCoordinates.RIGHT_HAND_Z_UP, context)
     border = np.column_stack([_rectangle(w, h), np.zeros(5, np.float32)])
     log(schema.SCENE_FLOOR, rr.LineStrips3D([border, *_segments(w, h, _grid_step(extent), z=0.0)],
                                             radii=-0.5, colors=GRID_RGBA))
     height = 0.1 * min(w, h)
+    raw = s.obstacle_bounds(inflated=False)
     if len(raw):
         log(schema.SCENE_OBSTACLES, rr.Boxes3D(**_blocks(raw, height), fill_mode="solid",
-                                               colors=BLOCK3D_RGBA, labels=labels, show_labels=False))
+                                               colors=BLOCK3D_RGBA, labels=_obstacle_labels(raw), show_labels=False))
         if s.clearance > 0:
             log(schema.SCENE_INFLATED, rr.Boxes3D(**_blocks(s.obstacle_bounds(inflated=True), height),
                                                   colors=(150, 150, 160, 255), radii=-0.5))
@@ -259,11 +217,16 @@ def log_static(rec: Any, run: RunInfo) -> None:
     log(schema.SCENE_GBEST, rr.LineStrips3D.from_fields(radii=-3.0, colors=GBEST_RGBA))
     log(schema.SCENE_SWARM, rr.LineStrips3D.from_fields(radii=-0.6, class_ids=np.arange(n, dtype=np.uint16)))
 
-    # Time series styling, the scenario document.
+
+def _log_series_and_document(log: Callable[..., None], run: RunInfo) -> None:
+    """The time series' styling and the resolved scenario as YAML."""
+    import rerun as rr
+    import yaml
+
     for name in schema.METRIC_NAMES:
         log(schema.metric_path(name), rr.SeriesLines(names=name.replace("_", " "), colors=SERIES_RGBA.get(name)))
-    if optimum.reachable:
+    if run.optimum.reachable:
         log(schema.OPTIMAL_LENGTH_SERIES, rr.SeriesLines(names="optimal length", colors=OPTIMUM_RGBA))
     dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml when present: the same text, faster
-    text = yaml.dump(s.to_dict(), Dumper=dumper, sort_keys=False, default_flow_style=None, allow_unicode=True)
+    text = yaml.dump(run.scenario.to_dict(), Dumper=dumper, sort_keys=False, default_flow_style=None, allow_unicode=True)
     log(schema.RUN_SCENARIO, rr.TextDocument(text, media_type=rr.MediaType.TEXT))
