@@ -9,8 +9,8 @@ from typing import Iterable, Sequence
 
 from ..errors import InputError
 from ..formats.rrd.blueprint import VIEWS
-from ..formats.rrd.recording_info import RecordingInfo, _check_iteration, read_recording_info
-from .viewer import DEFAULT_SIZE, Viewer, _check_size, _pillow
+from ..formats.rrd.recording_info import RecordingInfo, check_iteration, read_recording_info
+from .viewer import DEFAULT_SIZE, Viewer, check_size, pillow
 
 __all__ = ["animate", "frame_iterations", "make_gif", "render"]
 
@@ -36,10 +36,10 @@ def render(
             raise InputError(f"unknown view {view!r}: expected one of {', '.join(VIEWS)}")
     if not views:
         raise InputError("views: expected at least one of " + ", ".join(VIEWS))
-    size = _check_size(size)
+    size = check_size(size)
     recording = Path(recording)
     info = read_recording_info(recording)
-    _check_iteration(info, iteration, recording)
+    check_iteration(info, iteration, recording)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     suffix = "" if iteration is None else f"-{iteration}"
@@ -77,14 +77,14 @@ def animate(
     One viewer shows every frame: 30 frames of a 50-particle run at 800x450 took about
     6 s on 2 cores with llvmpipe (start 0.6 s, 0.15-0.25 s a frame, GIF 0.3 s). Needs Pillow.
     """
-    _pillow("an animation")
+    pillow("an animation")
     recording = Path(recording)
     info = read_recording_info(recording)
     chosen = list(iterations) if iterations is not None else frame_iterations(info, frames)
     if not chosen:
         raise InputError("iterations: expected at least one iteration")
     for iteration in chosen:
-        _check_iteration(info, iteration, recording)
+        check_iteration(info, iteration, recording)
     with Viewer(recording, view, size, info=info, timeout=timeout) as viewer:
         pngs = [viewer.shot(i) for i in chosen]
     return make_gif(pngs, out, fps=fps)
@@ -98,7 +98,7 @@ def make_gif(
     Every frame uses one palette, drawn from a sample of the frames: no colour flicker
     between frames, and about four times faster than a palette per frame.
     """
-    Image = _pillow("an animation")
+    Image = pillow("an animation")
     if not frames:
         raise InputError("make_gif: expected at least one frame")
     if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not (fps > 0 and math.isfinite(fps)):

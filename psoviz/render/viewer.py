@@ -36,9 +36,9 @@ from ..errors import InputError, RenderError
 from ..formats.rrd import schema
 from ..formats.rrd.blueprint import VIEWS, blueprint, view_name
 from .headless import HeadlessViewer, png_size
-from ..formats.rrd.recording_info import RecordingInfo, _check_iteration, read_recording_info
+from ..formats.rrd.recording_info import RecordingInfo, check_iteration, read_recording_info
 
-__all__ = ["DEFAULT_SIZE", "MAX_SIZE", "Viewer"]
+__all__ = ["DEFAULT_SIZE", "MAX_SIZE", "Viewer", "check_size", "pillow"]
 
 DEFAULT_SIZE = (1600, 900)
 MAX_SIZE = 8192
@@ -72,7 +72,7 @@ class Viewer:
             raise InputError(f"unknown view {view!r}: expected one of {', '.join(VIEWS)}")
         self.recording = Path(recording)
         self.view = view
-        self.size = _check_size(size)
+        self.size = check_size(size)
         self.info = info if info is not None else read_recording_info(self.recording)
         self.timeout = float(timeout)
         self._process: HeadlessViewer | None = None
@@ -143,7 +143,7 @@ class Viewer:
     # internals
 
     def _iteration(self, iteration: int | None) -> int:
-        return _check_iteration(self.info, iteration, self.recording)
+        return check_iteration(self.info, iteration, self.recording)
 
     def _take(self, iteration: int) -> bytes:
         if self._settled:
@@ -214,7 +214,7 @@ def _has_iteration(state: Any, last: int) -> bool:
     return False
 
 
-def _check_size(size: Any) -> tuple[int, int]:
+def check_size(size: Any) -> tuple[int, int]:
     try:
         w, h = size
     except (TypeError, ValueError):
@@ -226,7 +226,7 @@ def _check_size(size: Any) -> tuple[int, int]:
 
 def _fit(png: bytes, size: tuple[int, int]) -> bytes:
     """Crop (or pad) the screenshot around its centre to ``size``; scale only if far off."""
-    Image = _pillow("resizing a screenshot to the requested size")
+    Image = pillow("resizing a screenshot to the requested size")
     image = Image.open(io.BytesIO(png)).convert("RGB")
     w, h = image.size
     if abs(w - size[0]) > 32 or abs(h - size[1]) > 32:
@@ -240,7 +240,7 @@ def _fit(png: bytes, size: tuple[int, int]) -> bytes:
     return out.getvalue()
 
 
-def _pillow(purpose: str) -> Any:
+def pillow(purpose: str) -> Any:
     try:
         from PIL import Image
     except ImportError:

@@ -22,9 +22,10 @@ import numpy as np
 
 from ...errors import RecordingError
 from . import schema
-from .reader import _fail as failure, _first_line, open_rrd  # one wording for Rerun reader errors
+from ..failures import failure, first_line
+from .reader import open_rrd, scenario_document
 
-__all__ = ["METADATA_FIELDS", "RrdColumns", "aligned", "failure"]
+__all__ = ["METADATA_FIELDS", "RrdColumns", "aligned"]
 
 # What a run's status and scenario say about it: shown by the diff, compared only when strict.
 METADATA_FIELDS = ("scenario", "seed", "particles", "waypoints", "record_every", "psoviz_version")
@@ -41,7 +42,7 @@ class RrdColumns:
                 warnings.simplefilter("ignore")
                 columns = list(self._store.schema().component_columns())
         except Exception as exc:  # noqa: BLE001 - the reader raises RuntimeError/ValueError with its reason
-            raise failure(path, f"not a readable Rerun recording ({_first_line(exc)})") from None
+            raise failure(path, f"not a readable Rerun recording ({first_line(exc)})") from None
         self.entities: dict[str, list[str]] = {}  # entity (no leading /) -> temporal components
         for column in columns:
             entity = column.entity_path.lstrip("/")
@@ -53,15 +54,10 @@ class RrdColumns:
         self.status = self._static(schema.RUN_STATUS)
         if not self.status:
             raise failure(path, f"a Rerun recording, but not a psoviz one (no {schema.RUN_STATUS} status)")
-        scenario = self._static(schema.RUN_SCENARIO).get("TextDocument:text")
         self.metadata: dict[str, Any] = {k: self.status.get(k) for k in METADATA_FIELDS}
-        if scenario:
-            import yaml
-
-            try:
-                self.metadata["scenario"] = yaml.safe_load(scenario)
-            except yaml.YAMLError:
-                self.metadata["scenario"] = scenario
+        scenario = scenario_document(self._store, path)
+        if scenario is not None:
+            self.metadata["scenario"] = scenario
         self.waypoints = int(self.status.get("waypoints") or 0)
 
     def _chunks(self, entity: str) -> list[Any]:
@@ -70,7 +66,7 @@ class RrdColumns:
                 warnings.simplefilter("ignore")
                 return self._store.stream().filter(content=f"/{entity}").to_chunks()
         except Exception as exc:  # noqa: BLE001
-            raise failure(self.path, f"cannot read {entity} ({_first_line(exc)})") from None
+            raise failure(self.path, f"cannot read {entity} ({first_line(exc)})") from None
 
     def _static(self, entity: str) -> dict[str, Any]:
         """The last value of each static component of ``entity`` (one instance each)."""
@@ -128,7 +124,7 @@ class RrdColumns:
         except RecordingError:
             raise
         except Exception as exc:  # noqa: BLE001
-            raise failure(self.path, f"cannot read {entity} ({_first_line(exc)})") from None
+            raise failure(self.path, f"cannot read {entity} ({first_line(exc)})") from None
 
 
 def _next_batch(chunks: Iterator[Any]) -> Any:

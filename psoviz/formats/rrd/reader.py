@@ -21,14 +21,17 @@ from typing import Any
 import numpy as np
 
 from ...errors import RecordingError
+from ..failures import failure, first_line
 from . import schema
 
 __all__ = [
     "gbest_cost_series",
     "recorded_iterations",
     "rrd_info",
+    "open_rrd",
     "rrd_scenario",
     "run_status",
+    "scenario_document",
     "scalar_series",
     "swarm_paths",
 ]
@@ -36,16 +39,12 @@ __all__ = [
 _SUMMARY_LINE = re.compile(r"^(?P<entity>\S+)\s+rows=(?P<rows>\d+)\s+static=(?P<static>True|False)\b")
 
 
-def _fail(path: Path, what: str) -> RecordingError:
-    return RecordingError(f"{path}: {what}")
-
-
 def _reader(path: str | Path) -> Any:
     path = Path(path)
     if not path.exists():
-        raise _fail(path, "no such file")
+        raise failure(path, "no such file")
     if path.is_dir():
-        raise _fail(path, "is a directory, expected a .rrd recording")
+        raise failure(path, "is a directory, expected a .rrd recording")
     import rerun as rr
 
     try:
@@ -54,9 +53,9 @@ def _reader(path: str | Path) -> Any:
             reader = rr.chunk.RrdReader(path)
             recordings = reader.recordings()
     except Exception as exc:  # noqa: BLE001 - the reader raises RuntimeError/ValueError with its reason
-        raise _fail(path, f"not a readable Rerun recording ({_first_line(exc)})") from None
+        raise failure(path, f"not a readable Rerun recording ({first_line(exc)})") from None
     if not recordings:
-        raise _fail(path, "holds no Rerun recording (only blueprints?)")
+        raise failure(path, "holds no Rerun recording (only blueprints?)")
     return reader
 
 
@@ -73,14 +72,8 @@ def open_rrd(path: str | Path) -> tuple[Any, Any]:
             except Exception:  # noqa: BLE001 - no footer, no manifest: read it all
                 store = reader.stream().collect()
     except Exception as exc:  # noqa: BLE001
-        raise _fail(Path(path), f"not a readable Rerun recording ({_first_line(exc)})") from None
+        raise failure(Path(path), f"not a readable Rerun recording ({first_line(exc)})") from None
     return reader, store
-
-
-def _first_line(exc: BaseException) -> str:
-    text = str(exc).strip().splitlines()
-    message = text[0] if text else type(exc).__name__
-    return message.replace("Failed to read RRD file at ", "").strip()
 
 
 def _store(path: str | Path, contents: str | list[str] | None = None) -> Any:
@@ -95,7 +88,7 @@ def _store(path: str | Path, contents: str | list[str] | None = None) -> Any:
                 stream = stream.filter(content=contents)
             return stream.collect()
     except Exception as exc:  # noqa: BLE001
-        raise _fail(path, f"cannot be read ({_first_line(exc)})") from None
+        raise failure(path, f"cannot be read ({first_line(exc)})") from None
 
 
 def _has_index(store: Any, index: str) -> bool:
@@ -111,7 +104,7 @@ def _table(store: Any, path: Path, index: str | None, contents: str) -> Any:
     except ImportError as exc:
         raise RecordingError(f"reading {path} needs the 'datafusion' package ({exc})") from None
     except Exception as exc:  # noqa: BLE001
-        raise _fail(path, f"cannot be queried ({_first_line(exc)})") from None
+        raise failure(path, f"cannot be queried ({first_line(exc)})") from None
 
 
 def _column(table: Any, entity: str, component: str) -> list[Any] | None:
@@ -166,19 +159,44 @@ def gbest_cost_series(path: str | Path) -> dict[int, float]:
 
 def rrd_scenario(path: str | Path) -> dict[str, Any]:
     """The resolved scenario the run used (``Scenario.to_dict()``), from ``run/scenario``."""
+    path = Path(path)
+    data = scenario_document(_store(path, f"/{schema.RUN_SCENARIO}"), path)
+    if data is None:
+        raise failure(path, f"has no {schema.RUN_SCENARIO} document (not a psoviz recording?)")
+    return data
+
+
+def scenario_document(store: Any, path: Path) -> dict[str, Any] | None:
+    """The scenario in ``run/scenario`` of an open recording's ``store``; None when it has none.
+
+    The one reader of the recorded scenario: ``psoviz info``, the diff's metadata and the
+    figures' world size all come from here. ``store`` is a reader's lazy store (the
+    manifest) or a collected one (a file without a footer).
+    """
     import yaml
 
-    path = Path(path)
     entity = schema.RUN_SCENARIO
-    texts = _column(_table(_store(path, f"/{entity}"), path, None, f"/{entity}"), entity, "TextDocument:text")
-    if not texts or not texts[-1]:
-        raise _fail(path, f"has no {entity} document (not a psoviz recording?)")
     try:
-        data = yaml.safe_load(texts[-1][0])
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            chunks = store.stream().filter(content=f"/{entity}").to_chunks()
+    except Exception as exc:  # noqa: BLE001
+        raise failure(path, f"cannot read {entity} ({first_line(exc)})") from None
+    texts = [
+        cell[0]
+        for chunk in chunks
+        for batch in [chunk.to_record_batch()]
+        for name in batch.schema.names if name.endswith("TextDocument:text")
+        for cell in batch.column(name).to_pylist() if cell
+    ]
+    if not texts:
+        return None
+    try:
+        data = yaml.safe_load(texts[-1])
     except yaml.YAMLError as exc:
-        raise _fail(path, f"{entity} is not valid YAML ({exc.__class__.__name__})") from None
+        raise failure(path, f"{entity} is not valid YAML ({exc.__class__.__name__})") from None
     if not isinstance(data, dict):
-        raise _fail(path, f"{entity} is not a scenario mapping")
+        raise failure(path, f"{entity} is not a scenario mapping")
     return data
 
 
@@ -201,10 +219,10 @@ def swarm_paths(path: str | Path, iteration: int, entity: str = schema.SWARM_PAT
     except ImportError as exc:
         raise RecordingError(f"reading {path} needs the 'datafusion' package ({exc})") from None
     except Exception as exc:  # noqa: BLE001
-        raise _fail(path, f"cannot be queried ({_first_line(exc)})") from None
+        raise failure(path, f"cannot be queried ({first_line(exc)})") from None
     strips = _column(table, entity, "LineStrips2D:strips")
     if not strips or strips[0] is None:
-        raise _fail(path, f"has no {entity} at iteration {iteration}")
+        raise failure(path, f"has no {entity} at iteration {iteration}")
     return np.array(strips[0], dtype=np.float32)
 
 

@@ -8,8 +8,9 @@ from typing import Any
 
 from ...errors import InputError, RecordingError
 from . import schema
+from .reader import open_rrd, scenario_document
 
-__all__ = ["RecordingInfo", "read_recording_info"]
+__all__ = ["RecordingInfo", "check_iteration", "read_recording_info"]
 
 
 @dataclass(frozen=True)
@@ -33,8 +34,6 @@ def read_recording_info(recording: str | Path) -> RecordingInfo:
     from the map border (``schema.MAP_BORDER``). Raises
     :class:`~psoviz.errors.RecordingError` for a file that is not a psoviz recording.
     """
-    from .reader import open_rrd
-
     path = Path(recording)
     if not path.is_file():
         raise RecordingError(f"{path}: no such recording")
@@ -46,7 +45,7 @@ def read_recording_info(recording: str | Path) -> RecordingInfo:
         raise RecordingError(f"{path}: not a psoviz recording (no /{schema.WORLD_2D} entities)")
 
     first, last = _iteration_range(reader, store, path)
-    size, start = _world_size(reader, store, entities)
+    size, start = _world_size(path, reader, store, contents, entities)
     if size is None:
         raise RecordingError(
             f"{path}: cannot tell the world's size (neither /{schema.RUN_SCENARIO} nor /{schema.MAP_BORDER})"
@@ -92,22 +91,19 @@ def _static_column(reader: Any, store: Any, entity: str, suffix: str) -> list[An
 
 
 def _world_size(
-    reader: Any, store: Any, entities: frozenset[str]
+    path: Path, reader: Any, store: Any, contents: Any, entities: frozenset[str]
 ) -> tuple[tuple[float, float] | None, tuple[float, float] | None]:
     start = None
     if f"/{schema.RUN_SCENARIO}" in entities:
-        import yaml
-
-        for text in _static_column(reader, store, schema.RUN_SCENARIO, ":text"):
-            try:
-                document = yaml.safe_load(text[0] if isinstance(text, list) else text)
-            except yaml.YAMLError:
-                continue
-            size = _size_of(document)
-            if size is not None:
-                if isinstance(document.get("start"), (list, tuple)) and len(document["start"]) == 2:
-                    start = (float(document["start"][0]), float(document["start"][1]))
-                return size, start
+        try:
+            document = scenario_document(contents, path)
+        except RecordingError:
+            document = None  # a damaged document: the map border still tells the size
+        size = _size_of(document)
+        if size is not None:
+            if isinstance(document.get("start"), (list, tuple)) and len(document["start"]) == 2:
+                start = (float(document["start"][0]), float(document["start"][1]))
+            return size, start
     if f"/{schema.MAP_BORDER}" in entities:
         points = [
             p
@@ -135,7 +131,7 @@ def _size_of(document: Any) -> tuple[float, float] | None:
     return None
 
 
-def _check_iteration(info: RecordingInfo, iteration: int | None, recording: Path) -> int:
+def check_iteration(info: RecordingInfo, iteration: int | None, recording: Path) -> int:
     """``iteration`` if the recording has it; None means the last recorded one."""
     if iteration is None:
         return info.last_iteration
