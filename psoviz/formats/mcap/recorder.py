@@ -37,6 +37,7 @@ from typing import TYPE_CHECKING, Any, BinaryIO
 from ...interrupts import HeldInterrupts, signals_deferred
 from ...errors import InputError, RecordingError
 from ...outputs import PartialFile
+from ..lifecycle import RecordedIterations
 from . import schema as S
 from .encode import Encoders
 
@@ -68,8 +69,7 @@ class McapRecorder:
     def __init__(
         self, path: str | os.PathLike[str], *, record_every: int = 1, compression: str = DEFAULT_COMPRESSION
     ):
-        if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
-            raise InputError(f"record_every: expected a whole number >= 1, got {record_every!r}")
+        self._iterations = RecordedIterations(record_every)
         if compression not in COMPRESSIONS:
             raise InputError(f"compression: expected one of {', '.join(COMPRESSIONS)}, got {compression!r}")
         self.compression = compression
@@ -82,9 +82,6 @@ class McapRecorder:
         self._enc: Encoders | None = None
         self._channels: dict[str, int] = {}
         self._closed = False
-        self._last_seen: int | None = None  # last iteration handed to write()
-        self._last_swarm: int | None = None  # last iteration written to /psoviz/swarm
-        self._swarm_messages = 0
         self._last_leader: tuple[int, float] | None = None  # (gbest index, gbest cost) last drawn
         self._gbest_path: Any = None  # its route: a personal best moves only when its cost falls
         self._cost: Any = None
@@ -97,8 +94,6 @@ class McapRecorder:
         from mcap.exceptions import UnsupportedCompressionError
         from mcap.writer import CompressionType, Writer
 
-        if self.path.is_dir():
-            raise RecordingError(f"cannot write recording {self.path}: it is a directory")
         self._partial = PartialFile(self.path)
         self.partial = self._partial.temp
         try:
@@ -146,7 +141,7 @@ class McapRecorder:
             raise
 
     def write(self, state: SwarmState) -> None:
-        self._write(state, whole=state.is_last or state.iteration % self.record_every == 0)
+        self._write(state, whole=self._iterations.is_whole(state))
 
     def _write(self, state: SwarmState, whole: bool) -> None:
         """One iteration's messages; ``whole`` adds the per-particle topics."""
@@ -171,11 +166,8 @@ class McapRecorder:
         for event in state.events:
             messages.append((S.TOPIC_EVENTS, enc.log(i, event)))
         # Bookkeeping first: a Ctrl-C held during the commit is raised once it is written.
-        self._last_seen = i
+        self._iterations.saw(i, whole)
         self._last_leader = leader
-        if whole:
-            self._last_swarm = i
-            self._swarm_messages += 1
         self._commit(i, messages)
 
     def close(self, result: Result | None) -> None:
@@ -211,11 +203,11 @@ class McapRecorder:
             raise RecordingError(f"recording {self.path} is not open")
         final = result.final_state
         i = final.iteration
-        if i != self._last_seen:
+        small, swarm = self._iterations.owed(final)
+        if small:
             self._write(final, whole=True)
-        elif i != self._last_swarm:
-            self._last_swarm = i
-            self._swarm_messages += 1
+        elif swarm:
+            self._iterations.saw_whole(i)
             self._commit(i, [(S.TOPIC_SWARM, enc.swarm_parts(final)), (S.TOPIC_POINTS, enc.points_parts(final))])
         closing = (
             f"run interrupted at iteration {result.iterations}: the recording is incomplete"
@@ -223,9 +215,9 @@ class McapRecorder:
             else f"run complete: {result.stop_reason} after {result.iterations} iterations, "
             f"path length {result.path_length:.6g}"
         )
-        self._add(S.TOPIC_SUMMARY, i, enc.summary(result, self._swarm_messages))
+        self._add(S.TOPIC_SUMMARY, i, enc.summary(result, self._iterations.whole))
         self._add(S.TOPIC_EVENTS, i, enc.log(i, closing))
-        writer.add_metadata(S.MCAP_RUN_METADATA, _run_metadata(result, self._swarm_messages))
+        writer.add_metadata(S.MCAP_RUN_METADATA, _run_metadata(result, self._iterations.whole))
         writer.finish()
         self._file.flush()
         self._file.close()

@@ -28,6 +28,7 @@ import numpy as np
 
 from ...errors import InputError, RecordingError
 from ...outputs import PartialFile
+from ..lifecycle import RecordedIterations, whole_number
 from ...rerun_binary import has_display, rerun_command
 from . import schema
 from .blueprint import default_blueprint
@@ -160,9 +161,8 @@ class RerunRecorder:
     ):
         if path is None and not spawn and not connect:
             raise InputError("RerunRecorder needs a file path, spawn=True or a connect URL")
-        for name, value in (("record_every", record_every), ("block", block)):
-            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-                raise InputError(f"{name}: expected a whole number >= 1, got {value!r}")
+        self._iterations = RecordedIterations(record_every)
+        whole_number("block", block)
         self.path = Path(path) if path is not None else None
         self.spawn = spawn
         self.connect = connect
@@ -174,9 +174,6 @@ class RerunRecorder:
         self._series: _SeriesBlock | None = None
         self._swarm: _SwarmBlock | None = None
         self._events: list[tuple[int, str, str]] = []
-        self._last_series: int | None = None
-        self._last_swarm: int | None = None
-        self._recorded = 0  # swarm rows
         self._closed = False
         self._partial: PartialFile | None = None
 
@@ -188,7 +185,7 @@ class RerunRecorder:
     @property
     def iterations_recorded(self) -> int:
         """Swarm snapshots recorded so far."""
-        return self._recorded
+        return self._iterations.whole
 
     # --- lifecycle ---------------------------------------------------------------
 
@@ -241,7 +238,7 @@ class RerunRecorder:
             raise RecordingError("RerunRecorder.write called before open or after close")
         self._events.extend((state.iteration, text, _event_level(text)) for text in state.events)
         self._append_series(state)
-        if state.is_last or state.iteration % self.record_every == 0:
+        if self._iterations.is_whole(state):
             self._append_swarm(state)
 
     def flush(self) -> None:
@@ -260,9 +257,10 @@ class RerunRecorder:
         try:
             if result is not None:
                 final = result.final_state
-                if final is not None and self._last_series != final.iteration:
+                series, swarm = self._iterations.owed(final)
+                if series:
                     self._append_series(final)
-                if final is not None and self._last_swarm != final.iteration:
+                if swarm:
                     self._append_swarm(final)
                 self._flush()
                 status = schema.STATUS_INTERRUPTED if result.interrupted else schema.STATUS_COMPLETE
@@ -299,8 +297,6 @@ class RerunRecorder:
         """
         if self.path is None:
             raise RecordingError("RerunRecorder has no file to write")
-        if self.path.is_dir():
-            raise RecordingError(f"cannot write recording {self.path}: it is a directory")
         self._partial = PartialFile(self.path)
         return self._partial.temp
 
@@ -333,14 +329,14 @@ class RerunRecorder:
             fields.update(
                 stop_reason=result.stop_reason,
                 iterations=int(result.iterations),
-                iterations_recorded=int(self._recorded),
+                iterations_recorded=int(self._iterations.whole),
                 gbest_cost=float(result.cost),
                 gbest_length=float(result.path_length),
                 collision_free=bool(result.collision_free),
             )
             lines += [
                 f"- stop reason: {result.stop_reason} after {result.iterations} iterations "
-                f"({self._recorded} recorded)",
+                f"({self._iterations.whole} recorded)",
                 f"- gbest cost {result.cost:.10g}, path length {result.path_length:.10g} "
                 f"(optimum {run.optimum.length:.10g}, {run.optimum.method})",
                 f"- collision-free: {'yes' if result.collision_free else 'no'}",
@@ -366,7 +362,7 @@ class RerunRecorder:
         b.gbest[i] = state.gbest_position
         b.leader[i] = state.gbest_index
         b.count += 1
-        self._last_series = state.iteration
+        self._iterations.saw(state.iteration, whole=False)
         if b.count == b.capacity:
             self._flush_series()
 
@@ -394,8 +390,7 @@ class RerunRecorder:
         v["pbest_cost"][i] = state.pbest_costs
         v["collision_free"][i] = state.terms.collision_free
         b.count += 1
-        self._recorded += 1
-        self._last_swarm = state.iteration
+        self._iterations.saw_whole(state.iteration)
         if b.count == b.capacity:
             self._flush_swarm()
 
