@@ -79,11 +79,15 @@ class Result:
         # Equal lengths summed in another order can differ in the last bits; that is no gap.
         return 0.0 if -1e-9 < gap < 0.0 else gap
 
-    def to_dict(self) -> dict[str, Any]:
-        """Plain data for JSON (NaN and inf become None)."""
+    def to_dict(self, json_safe: bool = True) -> dict[str, Any]:
+        """The run's summary as plain data: what the CLI, the recordings and sweeps report.
+
+        ``json_safe``: NaN and inf become None and seconds are rounded, for JSON; else every
+        number is the float computed (the recordings keep NaN gaps and exact seconds).
+        """
 
         def number(x: float) -> float | None:
-            return float(x) if np.isfinite(x) else None
+            return float(x) if np.isfinite(x) or not json_safe else None
 
         s = self.scenario
         return {
@@ -100,12 +104,14 @@ class Result:
             "gap_percent": number(self.gap_percent),
             "collision_free": self.collision_free,
             "cost": number(self.cost),
+            "collision_length": number(self.collision_length),
+            "out_of_bounds_length": number(self.out_of_bounds_length),
             "smoothness": number(self.smoothness),
             "clearance": number(self.clearance),
             "first_feasible_iteration": self.first_feasible_iteration,
             "path": self.path.tolist(),
             "optimal_path": self.optimum.path.tolist(),
-            "seconds": round(self.seconds, 4),
+            "seconds": round(self.seconds, 4) if json_safe else self.seconds,
             "versions": versions(),
         }
 

@@ -24,7 +24,7 @@ from .scenario import Scenario
 
 __all__ = ["Job", "parse_int_list", "parse_seeds", "run_job", "sweep", "summarize", "write_csv", "write_json", "plot_gaps"]
 
-ROW_FIELDS = (
+ROW_FIELDS = (  # what a sweep keeps of each run's summary (Result.to_dict), in the CSV's order
     "scenario", "particles", "seed", "iterations", "stop_reason", "collision_free", "path_length",
     "optimal_length", "gap_percent", "first_feasible_iteration", "seconds",
 )
@@ -74,20 +74,8 @@ def parse_seeds(text: str) -> list[int]:
 def run_job(job: Job) -> dict[str, Any]:
     """Run one job and keep its figures (no per-iteration recording)."""
     scenario = job.scenario.with_pso(particles=job.particles)
-    result = plan(scenario, seed=job.seed, optimum=job.optimum)
-    return {
-        "scenario": scenario.name,
-        "particles": job.particles,
-        "seed": job.seed,
-        "iterations": result.iterations,
-        "stop_reason": result.stop_reason,
-        "collision_free": result.collision_free,
-        "path_length": result.path_length,
-        "optimal_length": result.optimal_length,
-        "gap_percent": result.gap_percent,
-        "first_feasible_iteration": result.first_feasible_iteration,
-        "seconds": result.seconds,
-    }
+    summary = plan(scenario, seed=job.seed, optimum=job.optimum).to_dict(json_safe=False)
+    return {key: summary[key] for key in ROW_FIELDS}
 
 
 def make_jobs(

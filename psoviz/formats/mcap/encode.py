@@ -220,21 +220,17 @@ class Encoders:
         return message.SerializeToString()
 
     def summary(self, result: Result, swarm_messages: int) -> bytes:
-        first = result.first_feasible_iteration
+        summary = result.to_dict(json_safe=False)
+        first = summary["first_feasible_iteration"]
         return self.ps["Summary"](
             iteration=result.final_state.iteration,
             complete=not result.interrupted,
-            stop_reason=result.stop_reason,
-            cost=float(result.cost),
-            path=np.asarray(result.path, float).ravel().tolist(),
-            path_length=float(result.path_length),
-            collision_free=bool(result.collision_free),
-            collision_length=float(result.collision_length),
-            out_of_bounds_length=float(result.out_of_bounds_length),
-            smoothness=float(result.smoothness),
-            clearance=float(result.clearance),
-            optimal_length=float(result.optimal_length),
-            gap_percent=float(result.gap_percent),
+            stop_reason=summary["stop_reason"],
+            path=np.asarray(summary["path"], float).ravel().tolist(),
+            **{name: float(summary[name]) for name in (
+                "cost", "path_length", "collision_length", "out_of_bounds_length", "smoothness", "clearance",
+                "optimal_length", "gap_percent")},
+            collision_free=bool(summary["collision_free"]),
             first_feasible_iteration=-1 if first is None else int(first),
             swarm_messages=swarm_messages,
         ).SerializeToString()

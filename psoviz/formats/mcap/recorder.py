@@ -272,23 +272,21 @@ def _number(x: float) -> str:
 
 
 def _run_metadata(result: Result, swarm_messages: int) -> dict[str, str]:
-    from ...planner import versions
-
-    s = result.scenario
+    summary = result.to_dict(json_safe=False)
     data = {
         "format_version": str(S.MCAP_FORMAT_VERSION),
         "complete": "false" if result.interrupted else "true",
         "interrupted": "true" if result.interrupted else "false",
-        "stop_reason": result.stop_reason,
-        "iterations": str(result.iterations),
+        "stop_reason": summary["stop_reason"],
+        "iterations": str(summary["iterations"]),
         "swarm_messages": str(swarm_messages),
-        "scenario": s.name,
-        "seed": str(result.seed),
-        "particles": str(s.pso.particles),
-        "waypoints": str(s.pso.waypoints),
-        "gbest_cost": _number(result.cost),
-        "path_length": _number(result.path_length),
-        "collision_free": "true" if result.collision_free else "false",
-        "psoviz_version": versions()["psoviz"],
+        "scenario": summary["scenario"],
+        "seed": str(summary["seed"]),
+        "particles": str(summary["particles"]),
+        "waypoints": str(summary["waypoints"]),
+        "gbest_cost": _number(summary["cost"]),
+        "path_length": _number(summary["path_length"]),
+        "collision_free": "true" if summary["collision_free"] else "false",
+        "psoviz_version": summary["versions"]["psoviz"],
     }
     return dict(sorted(data.items()))

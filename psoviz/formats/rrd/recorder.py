@@ -326,20 +326,21 @@ class RerunRecorder:
         if result is None:
             lines.append("The run is in progress, or its process ended before closing the recording.")
         else:
+            summary = result.to_dict(json_safe=False)
             fields.update(
-                stop_reason=result.stop_reason,
-                iterations=int(result.iterations),
+                stop_reason=summary["stop_reason"],
+                iterations=int(summary["iterations"]),
                 iterations_recorded=int(self._iterations.whole),
-                gbest_cost=float(result.cost),
-                gbest_length=float(result.path_length),
-                collision_free=bool(result.collision_free),
+                gbest_cost=float(summary["cost"]),
+                gbest_length=float(summary["path_length"]),
+                collision_free=bool(summary["collision_free"]),
             )
             lines += [
-                f"- stop reason: {result.stop_reason} after {result.iterations} iterations "
+                f"- stop reason: {summary['stop_reason']} after {summary['iterations']} iterations "
                 f"({self._iterations.whole} recorded)",
-                f"- gbest cost {result.cost:.10g}, path length {result.path_length:.10g} "
-                f"(optimum {run.optimum.length:.10g}, {run.optimum.method})",
-                f"- collision-free: {'yes' if result.collision_free else 'no'}",
+                f"- gbest cost {summary['cost']:.10g}, path length {summary['path_length']:.10g} "
+                f"(optimum {summary['optimal_length']:.10g}, {summary['optimum_method']})",
+                f"- collision-free: {'yes' if summary['collision_free'] else 'no'}",
             ]
             metrics = result.final_state.metrics
             lines.append("- final metrics: " + ", ".join(f"{k} {v:.6g}" for k, v in metrics.items()))
