@@ -1,6 +1,6 @@
 """One view of one recording, shot at any iteration: :class:`Viewer`.
 
-The one module that decides what the viewer shows (STYLE.md, point 12); the process itself is
+The one module that decides what the viewer shows; the process itself is
 :mod:`psoviz.render.headless`. Each view is shot by its own headless viewer, fed on stdin
 the recording (a path is loaded lazily and shows only the static data), then a one-view
 blueprint with every panel hidden, saved under the recording's application id. The viewer
