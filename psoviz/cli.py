@@ -214,7 +214,7 @@ def validate(scenarios: tuple[Path, ...]) -> None:
             click.echo(f"psoviz: error: {exc}", err=True)
             failed += 1
             continue
-        click.echo(f"{path}: ok ({s.name}: {s.width:g} x {s.height:g}, {len(s.obstacles)} obstacles)")
+        click.echo(f"{path}: ok ({printable(s.name)}: {s.width:g} x {s.height:g}, {len(s.obstacles)} obstacles)")
     if failed:
         sys.exit(2)
 
@@ -274,7 +274,7 @@ def _sweep_table(summary: list[dict[str, Any]]) -> str:
     lines = [header, "-" * len(header)]
     for row in summary:
         lines.append(
-            f"{row['scenario']:18} {row['particles']:>9} {row['collision_free']:>3}/{row['runs']:<3} "
+            f"{printable(row['scenario']):18} {row['particles']:>9} {row['collision_free']:>3}/{row['runs']:<3} "
             f"{_number(row['optimal_length'], 3):>8} {_number(row['median_length'], 3):>10} "
             f"{_number(row['iqr_length'], 3):>7} {_number(row['median_gap_percent'], 3):>12} "
             f"{_number(row['iqr_gap_percent'], 3):>7} {_number(row['median_first_feasible_iteration'], 0):>11} "

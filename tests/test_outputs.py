@@ -141,3 +141,18 @@ def test_two_runs_with_the_same_name_at_once_each_leave_whole_files(tmp_path):
             info = recording_info(out / name)
             assert info["complete"] and info["seed"] in (1, 2), (trial, name, info)
             assert info["iterations_recorded"] == info["iterations"] + 1
+
+
+def test_validate_and_diff_print_a_name_with_control_characters_escaped(tmp_path):
+    runs = []
+    for i, name in enumerate(["evil\x1b[2J", "other\r\x07"]):
+        folder = tmp_path / str(i)
+        folder.mkdir()
+        scenario = scenario_named(folder, name)
+        checked = invoke("validate", scenario)
+        assert checked.exit_code == 0 and "\x1b" not in checked.stdout and "\x07" not in checked.stdout
+        assert invoke("run", scenario, *FAST, "--out", folder, "--no-rrd", "-q").exit_code == 0
+        runs.append(folder / f"{file_stem(name)}.mcap")
+    done = invoke("diff", *runs)
+    assert done.exit_code == 0, done.output  # the names differ: metadata, shown but not compared
+    assert "evil\\x1b[2J" in done.stdout and not any(ch in done.stdout for ch in "\x1b\r\x07")

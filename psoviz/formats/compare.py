@@ -42,11 +42,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Iterator
 
 import numpy as np
 
+from ..outputs import printable
 
 __all__ = [
     "DEFAULT_RTOL", "DEFAULT_ATOL", "MISSING", "Divergence", "FieldStats", "DiffReport", "RecordComparer",
@@ -195,7 +195,7 @@ class DiffReport:
         lines.append(detail)
         a, b = self.final_gbest
         lines.append(f"final gbest cost: {_short(a)} vs {_short(b)}")
-        return "\n".join(lines)
+        return "\n".join(printable(line) for line in lines)  # names and values as recorded: no control characters
 
 
 def _is_number(value: Any) -> bool:
