@@ -6,8 +6,8 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import RecordingError
-from . import FORMATS, format_of
 from ..outputs import printable
+from . import FORMATS, format_of
 
 __all__ = ["recording_info", "format_info"]
 
