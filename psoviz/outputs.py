@@ -86,9 +86,21 @@ class PartialFile:
                 ) from None
             raise RecordingError(f"cannot write recording {path}: {exc.strerror or exc}") from None
         self.temp = Path(name)
+        created = os.fstat(self.fd)
+        self._identity = (created.st_dev, created.st_ino)  # what commit() renames, and nothing else
         # mkstemp makes it 0600; a recording is an ordinary file, readable as the umask allows.
         with contextlib.suppress(OSError):
             os.fchmod(self.fd, 0o666 & ~_umask())
+
+    @property
+    def writer_path(self) -> Path:
+        """A path for a writer that takes only a path (Rerun's FileSink): the open file itself.
+
+        ``/proc/self/fd/N`` (Linux) opens the file mkstemp created even if its name has been
+        replaced since; elsewhere, the temporary name.
+        """
+        proc = Path(f"/proc/self/fd/{self.fd}")
+        return proc if self.fd >= 0 and proc.exists() else self.temp
 
     def release_fd(self) -> int:
         """The open descriptor, for a writer that takes over closing it."""
@@ -102,8 +114,15 @@ class PartialFile:
             self.fd = -1
 
     def commit(self) -> None:
-        """Rename the finished file onto ``path``."""
+        """Rename the finished file onto ``path``, if the temporary name still holds it."""
         self.close_fd()
+        try:
+            found = os.lstat(self.temp)
+        except OSError:
+            found = None
+        if found is None or (found.st_dev, found.st_ino) != self._identity:
+            raise RecordingError(f"cannot write recording {self.path}: its temporary file {self.temp} "
+                                 "was removed or replaced while the run wrote it")
         try:
             os.replace(self.temp, self.path)
         except OSError as exc:
@@ -114,4 +133,6 @@ class PartialFile:
         """Remove the temporary file; ``path`` is left as it was."""
         self.close_fd()
         with contextlib.suppress(OSError):
-            self.temp.unlink(missing_ok=True)
+            found = os.lstat(self.temp)
+            if (found.st_dev, found.st_ino) == self._identity:  # never someone else's file
+                self.temp.unlink()

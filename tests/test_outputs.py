@@ -156,3 +156,28 @@ def test_validate_and_diff_print_a_name_with_control_characters_escaped(tmp_path
     done = invoke("diff", *runs)
     assert done.exit_code == 0, done.output  # the names differ: metadata, shown but not compared
     assert "evil\\x1b[2J" in done.stdout and not any(ch in done.stdout for ch in "\x1b\r\x07")
+
+
+@pytest.mark.parametrize("kind", ["rrd", "mcap"])
+def test_a_temporary_file_swapped_for_a_link_mid_run_is_not_renamed_into_place(tmp_path, kind):
+    import psoviz
+    from psoviz.errors import RecordingError
+    from psoviz.formats.mcap.recorder import McapRecorder
+    from psoviz.formats.rrd.recorder import RerunRecorder
+
+    victim = tmp_path / "victim"
+    victim.write_text("precious")
+    target = tmp_path / f"run.{kind}"
+    recorder = RerunRecorder(target) if kind == "rrd" else McapRecorder(target)
+
+    def swap(state):
+        if state.iteration == 2:
+            temporary = recorder.partial_path if kind == "rrd" else recorder.partial
+            temporary.unlink()
+            temporary.symlink_to(victim)
+
+    scenario = psoviz.load_scenario(SCENARIOS / "one_obstacle.yaml").with_pso(particles=8, iterations=5)
+    with pytest.raises(RecordingError, match="was removed or replaced"):
+        psoviz.plan(scenario, observers=[recorder, swap])
+    assert victim.read_text() == "precious"
+    assert not target.exists() and not target.is_symlink()

@@ -292,13 +292,14 @@ class RerunRecorder:
         """Create the temporary file now, so an unwritable place fails here with its name.
 
         Rerun's FileSink takes a path, truncates the file there and follows a symlink (measured,
-        rerun-sdk 0.41): it is given the name mkstemp has just created exclusively, never a
-        name chosen in advance.
+        rerun-sdk 0.41): it is given the file mkstemp has just created exclusively, by its
+        descriptor where the system allows (:attr:`PartialFile.writer_path`), never a name
+        chosen in advance.
         """
         if self.path is None:
             raise RecordingError("RerunRecorder has no file to write")
         self._partial = PartialFile(self.path)
-        return self._partial.temp
+        return self._partial.writer_path
 
     def _discard(self) -> None:
         if self._partial is not None:
