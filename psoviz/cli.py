@@ -19,6 +19,7 @@ import click
 
 from ._version import __version__
 from .errors import InputError, NoPathError, PsovizError
+from .outputs import file_stem, printable
 
 EXIT_INTERRUPTED = 130
 
@@ -33,11 +34,11 @@ class PsovizGroup(click.Group):
         try:
             return super().invoke(ctx)
         except PsovizError as exc:
-            click.echo(f"psoviz: error: {exc}", err=True)
+            click.echo(f"psoviz: error: {printable(str(exc))}", err=True)
             ctx.exit(exc.exit_code)
         except OSError as exc:  # a file psoviz was asked to read or write, e.g. an --out it cannot create
             where = f"{exc.filename}: " if exc.filename else ""
-            click.echo(f"psoviz: error: {where}{exc.strerror or exc}", err=True)
+            click.echo(f"psoviz: error: {printable(f'{where}{exc.strerror or exc}')}", err=True)
             ctx.exit(2)
         except KeyboardInterrupt:  # click would say "Aborted!" and exit 1
             click.echo("psoviz: interrupted", err=True)
@@ -78,7 +79,7 @@ class _Progress:
 
     def open(self, run: Any) -> None:
         self.bar = click.progressbar(
-            length=self.total, label=run.scenario.name, file=sys.stderr, show_pos=True,
+            length=self.total, label=printable(run.scenario.name), file=sys.stderr, show_pos=True,
             item_show_func=lambda cost: f"gbest {cost:.4f}" if cost is not None else "",
         )
         self.bar.__enter__()
@@ -102,7 +103,7 @@ def _summary(result: Any, recordings: list[Path]) -> str:
     s = result.scenario
     optimum = result.optimum
     lines = [
-        f"{s.name}: seed {result.seed}, {s.pso.particles} particles, {s.pso.waypoints} waypoints, mode {s.pso.mode}",
+        f"{printable(s.name)}: seed {result.seed}, {s.pso.particles} particles, {s.pso.waypoints} waypoints, mode {s.pso.mode}",
         f"  path length     {_number(result.path_length)}",
         f"  exact optimum   {_number(optimum.length)} ({optimum.method})",
         f"  gap             {_number(result.gap_percent, 3)} %",
@@ -160,8 +161,12 @@ def run(
             click.echo(json.dumps({"scenario": problem.name, "error": message, "collision_free": False}))
         raise NoPathError(message)
 
-    from .record import build_recorders
+    from .formats import build_recorders
 
+    stem = file_stem(problem.name)
+    if stem != problem.name and not (no_rrd and no_mcap and not render_figures):
+        click.echo(f"psoviz: note: scenario name {printable(repr(problem.name))} is not a plain file name; "
+                   f"the files are named {printable(stem)}.*", err=True)
     recorders = build_recorders(
         out_dir, problem.name, rrd=not no_rrd, mcap=not no_mcap, spawn=spawn, connect=connect,
         record_every=record_every,
@@ -181,7 +186,7 @@ def run(
         rrd = next(f for f in files if f.suffix == ".rrd")  # --render with --no-rrd was refused above
         from .render import render
 
-        figures = render(rrd, out_dir / f"{problem.name}-figures")
+        figures = render(rrd, out_dir / f"{stem}-figures")
     if as_json:
         data = result.to_dict()
         data["recordings"] = [str(f) for f in files]
@@ -212,7 +217,7 @@ def validate(scenarios: tuple[Path, ...]) -> None:
             click.echo(f"psoviz: error: {exc}", err=True)
             failed += 1
             continue
-        click.echo(f"{path}: ok ({s.name}: {s.width:g} x {s.height:g}, {len(s.obstacles)} obstacles)")
+        click.echo(f"{path}: ok ({printable(s.name)}: {s.width:g} x {s.height:g}, {len(s.obstacles)} obstacles)")
     if failed:
         sys.exit(2)
 
@@ -267,7 +272,7 @@ def _sweep_table(summary: list[dict[str, Any]]) -> str:
     lines = [header, "-" * len(header)]
     for row in summary:
         lines.append(
-            f"{row['scenario']:18} {row['particles']:>9} {row['collision_free']:>3}/{row['runs']:<3} "
+            f"{printable(row['scenario']):18} {row['particles']:>9} {row['collision_free']:>3}/{row['runs']:<3} "
             f"{_number(row['optimal_length'], 3):>8} {_number(row['median_length'], 3):>10} "
             f"{_number(row['iqr_length'], 3):>7} {_number(row['median_gap_percent'], 3):>12} "
             f"{_number(row['iqr_gap_percent'], 3):>7} {_number(row['median_first_feasible_iteration'], 0):>11} "
@@ -284,7 +289,7 @@ recording_file = click.Path(dir_okay=False, path_type=Path)
 @click.option("--json", "as_json", is_flag=True, help="Print the facts as one JSON object.")
 def info(recording: Path, as_json: bool) -> None:
     """Summarize a .mcap or .rrd RECORDING: run, status, final gbest, streams, size."""
-    from .record.info import format_info, recording_info
+    from .formats.info import format_info, recording_info
 
     facts = recording_info(recording)
     click.echo(json.dumps(facts) if as_json else format_info(facts))
@@ -299,7 +304,8 @@ def info(recording: Path, as_json: bool) -> None:
 @click.option("--json", "as_json", is_flag=True, help="Print the report as one JSON object.")
 def diff(a: Path, b: Path, rtol: float | None, atol: float | None, strict: bool, as_json: bool) -> None:
     """Compare two recordings; exit 0 if equal within tolerance, 1 if different, 2 on error."""
-    from .diff import DEFAULT_ATOL, DEFAULT_RTOL, diff_recordings
+    from .formats import diff_recordings
+    from .formats.compare import DEFAULT_ATOL, DEFAULT_RTOL
 
     report = diff_recordings(a, b, rtol=DEFAULT_RTOL if rtol is None else rtol,
                              atol=DEFAULT_ATOL if atol is None else atol, strict=strict)
@@ -328,7 +334,10 @@ def _size(text: str) -> tuple[int, int]:
 def render(recording: Path, view: str, iteration: str, size: str, out_dir: Path, gif_frames: int | None) -> None:
     """Render PNG figures of a .rrd RECORDING with the real Rerun viewer, headless."""
     from . import render as rendering
+    from .formats import format_of
 
+    if not format_of(recording).renders:
+        raise InputError(f"{recording}: psoviz render draws .rrd recordings (the .mcap of the same run has no views)")
     if iteration == "last":
         at = None
     elif iteration.isdigit():
@@ -353,9 +362,11 @@ def view(recording: Path, web: bool, port: int, grpc_port: int) -> None:
     from urllib.parse import quote
 
     from .children import start_child, stop_child
+    from .formats import format_of
 
     if not recording.exists():
         raise InputError(f"{recording}: no such file")
+    format_of(recording)  # the viewer opens every format psoviz writes, and nothing else is offered it
     from .rerun_binary import has_display, rerun_command
 
     if not web and not has_display():

@@ -2,7 +2,7 @@
 
 Example::
 
-    from psoviz.record.rerun_sink import RerunRecorder
+    from psoviz.formats.rrd.recorder import RerunRecorder
     result = psoviz.plan(scenario, observers=[RerunRecorder(Path("run.rrd"))])
 
 Everything is sent on an explicit :class:`rerun.RecordingStream` (never the
@@ -11,15 +11,14 @@ time, so the same run gives the same recording. Per-iteration data is buffered
 in blocks of ``block`` iterations and sent with ``send_columns``: memory stays
 bounded and there is no ``log`` call per particle or per iteration.
 
-The file is written under a temporary name (``run.rrd.partial``) and renamed
-when the run closes; a failed run leaves nothing. Entity paths are defined in
-:mod:`psoviz.record.schema` and documented in docs/recording-format.md.
+The file is written under a unique temporary name (``run.rrd.XXXXXXXX.partial``,
+created exclusively) and renamed when the run closes; a failed run leaves nothing. Entity paths are defined in
+:mod:`psoviz.formats.rrd.schema` and documented in docs/recording-format.md.
 """
 
 from __future__ import annotations
 
 import json
-import os
 import uuid
 from functools import lru_cache
 from pathlib import Path
@@ -27,16 +26,19 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..errors import InputError, RecordingError
-from ..rerun_binary import has_display, rerun_command
+from ...errors import InputError, RecordingError
+from ...outputs import PartialFile
+from ..lifecycle import RecordedIterations, whole_number
+from ...rerun_binary import has_display, rerun_command
 from . import schema
-from .rerun_scene import default_blueprint, log_static
+from .blueprint import default_blueprint
+from .scene import log_static
 
 if TYPE_CHECKING:  # rerun is imported lazily: `import psoviz` stays light
-    from ..planner import Result, RunInfo
-    from ..pso import SwarmState
+    from ...planner import Result, RunInfo
+    from ...pso import SwarmState
 
-__all__ = ["RerunRecorder", "cost_height", "default_blueprint", "recording_id"]
+__all__ = ["RerunRecorder", "cost_height", "recording_id"]
 
 APPLICATION_ID = "psoviz"
 _MAX_PARTICLES = 65535  # class ids are uint16
@@ -142,7 +144,8 @@ class RerunRecorder:
     ``record_every=N``, and always at the last one: the state carrying the
     ``stop: ...`` event, or ``result.final_state`` of an interrupted run.
 
-    ``path`` is written as ``path.partial`` and renamed when the run closes; a
+    ``path`` is written under a unique temporary name beside it
+    (:attr:`partial_path`) and renamed when the run closes; a
     failed run (``close(None)``) deletes it. ``spawn`` starts a local viewer,
     ``connect`` streams to a viewer's gRPC URL (``rerun+http://host:9876/proxy``).
     """
@@ -158,9 +161,8 @@ class RerunRecorder:
     ):
         if path is None and not spawn and not connect:
             raise InputError("RerunRecorder needs a file path, spawn=True or a connect URL")
-        for name, value in (("record_every", record_every), ("block", block)):
-            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-                raise InputError(f"{name}: expected a whole number >= 1, got {value!r}")
+        self._iterations = RecordedIterations(record_every)
+        whole_number("block", block)
         self.path = Path(path) if path is not None else None
         self.spawn = spawn
         self.connect = connect
@@ -172,20 +174,18 @@ class RerunRecorder:
         self._series: _SeriesBlock | None = None
         self._swarm: _SwarmBlock | None = None
         self._events: list[tuple[int, str, str]] = []
-        self._last_series: int | None = None
-        self._last_swarm: int | None = None
-        self._recorded = 0  # swarm rows
         self._closed = False
+        self._partial: PartialFile | None = None
 
     @property
     def partial_path(self) -> Path | None:
-        """Where the file is written until the run closes."""
-        return self.path.with_name(self.path.name + ".partial") if self.path is not None else None
+        """Where the file is written until the run closes (None before open)."""
+        return self._partial.temp if self._partial is not None else None
 
     @property
     def iterations_recorded(self) -> int:
         """Swarm snapshots recorded so far."""
-        return self._recorded
+        return self._iterations.whole
 
     # --- lifecycle ---------------------------------------------------------------
 
@@ -238,7 +238,7 @@ class RerunRecorder:
             raise RecordingError("RerunRecorder.write called before open or after close")
         self._events.extend((state.iteration, text, _event_level(text)) for text in state.events)
         self._append_series(state)
-        if state.is_last or state.iteration % self.record_every == 0:
+        if self._iterations.is_whole(state):
             self._append_swarm(state)
 
     def flush(self) -> None:
@@ -257,9 +257,10 @@ class RerunRecorder:
         try:
             if result is not None:
                 final = result.final_state
-                if final is not None and self._last_series != final.iteration:
+                series, swarm = self._iterations.owed(final)
+                if series:
                     self._append_series(final)
-                if final is not None and self._last_swarm != final.iteration:
+                if swarm:
                     self._append_swarm(final)
                 self._flush()
                 status = schema.STATUS_INTERRUPTED if result.interrupted else schema.STATUS_COMPLETE
@@ -270,11 +271,8 @@ class RerunRecorder:
             rec.disconnect()
             if result is None:
                 self._discard()
-        if result is not None and self.path is not None:
-            try:
-                os.replace(self.partial_path, self.path)
-            except OSError as exc:
-                raise RecordingError(f"cannot write recording {self.path}: {exc.strerror or exc}") from None
+        if result is not None and self._partial is not None:
+            self._partial.commit()
 
     def __enter__(self) -> "RerunRecorder":
         return self
@@ -291,28 +289,21 @@ class RerunRecorder:
     # --- files -------------------------------------------------------------------
 
     def _create_partial(self) -> Path:
-        """Create the temporary file now, so an unwritable place fails here with its name."""
-        partial = self.partial_path
-        if partial is None or self.path is None:
+        """Create the temporary file now, so an unwritable place fails here with its name.
+
+        Rerun's FileSink takes a path, truncates the file there and follows a symlink (measured,
+        rerun-sdk 0.41): it is given the file mkstemp has just created exclusively, by its
+        descriptor where the system allows (:attr:`PartialFile.writer_path`), never a name
+        chosen in advance.
+        """
+        if self.path is None:
             raise RecordingError("RerunRecorder has no file to write")
-        if self.path.is_dir():
-            raise RecordingError(f"cannot write recording {self.path}: it is a directory")
-        if not self.path.parent.is_dir():
-            raise RecordingError(f"cannot write recording {self.path}: directory {self.path.parent} does not exist")
-        try:
-            with open(partial, "wb"):
-                pass
-        except OSError as exc:
-            raise RecordingError(f"cannot write recording {self.path}: {exc.strerror or exc}") from None
-        return partial
+        self._partial = PartialFile(self.path)
+        return self._partial.writer_path
 
     def _discard(self) -> None:
-        partial = self.partial_path
-        if partial is not None:
-            try:
-                partial.unlink()
-            except FileNotFoundError:
-                pass
+        if self._partial is not None:
+            self._partial.discard()
 
     # --- run status --------------------------------------------------------------
 
@@ -336,20 +327,21 @@ class RerunRecorder:
         if result is None:
             lines.append("The run is in progress, or its process ended before closing the recording.")
         else:
+            summary = result.to_dict(json_safe=False)
             fields.update(
-                stop_reason=result.stop_reason,
-                iterations=int(result.iterations),
-                iterations_recorded=int(self._recorded),
-                gbest_cost=float(result.cost),
-                gbest_length=float(result.path_length),
-                collision_free=bool(result.collision_free),
+                stop_reason=summary["stop_reason"],
+                iterations=int(summary["iterations"]),
+                iterations_recorded=int(self._iterations.whole),
+                gbest_cost=float(summary["cost"]),
+                gbest_length=float(summary["path_length"]),
+                collision_free=bool(summary["collision_free"]),
             )
             lines += [
-                f"- stop reason: {result.stop_reason} after {result.iterations} iterations "
-                f"({self._recorded} recorded)",
-                f"- gbest cost {result.cost:.10g}, path length {result.path_length:.10g} "
-                f"(optimum {run.optimum.length:.10g}, {run.optimum.method})",
-                f"- collision-free: {'yes' if result.collision_free else 'no'}",
+                f"- stop reason: {summary['stop_reason']} after {summary['iterations']} iterations "
+                f"({self._iterations.whole} recorded)",
+                f"- gbest cost {summary['cost']:.10g}, path length {summary['path_length']:.10g} "
+                f"(optimum {summary['optimal_length']:.10g}, {summary['optimum_method']})",
+                f"- collision-free: {'yes' if summary['collision_free'] else 'no'}",
             ]
             metrics = result.final_state.metrics
             lines.append("- final metrics: " + ", ".join(f"{k} {v:.6g}" for k, v in metrics.items()))
@@ -372,7 +364,7 @@ class RerunRecorder:
         b.gbest[i] = state.gbest_position
         b.leader[i] = state.gbest_index
         b.count += 1
-        self._last_series = state.iteration
+        self._iterations.saw(state.iteration, whole=False)
         if b.count == b.capacity:
             self._flush_series()
 
@@ -400,8 +392,7 @@ class RerunRecorder:
         v["pbest_cost"][i] = state.pbest_costs
         v["collision_free"][i] = state.terms.collision_free
         b.count += 1
-        self._recorded += 1
-        self._last_swarm = state.iteration
+        self._iterations.saw_whole(state.iteration)
         if b.count == b.capacity:
             self._flush_swarm()
 

@@ -2,26 +2,27 @@
 
 Usage::
 
-    from psoviz.record.mcap_sink import McapRecorder
+    from psoviz.formats.mcap.recorder import McapRecorder
     result = psoviz.plan(scenario, observers=[McapRecorder(Path("run.mcap"))])
 
-Topics, message schemas and timestamps are data in :mod:`psoviz.record.schema`
+Topics, message schemas and timestamps are data in :mod:`psoviz.formats.mcap.schema`
 and documented in docs/recording-format.md. In short:
 
 * psoviz's own messages (``/psoviz/run``, ``/psoviz/swarm``, ``/psoviz/gbest``,
   ``/psoviz/metrics``, ``/psoviz/summary``) use a Protobuf schema built at run
-  time from :data:`~psoviz.record.schema.PROTO_MESSAGES` and embedded in the
+  time from :data:`~psoviz.formats.mcap.schema.PROTO_MESSAGES` and embedded in the
   file, so the ``mcap`` reader with ``mcap_protobuf``'s decoder reads it with no
   psoviz code. ``/psoviz/swarm`` is encoded by hand (packed doubles straight
   from numpy buffers, byte for byte what Protobuf writes), about 5x faster than
-  filling Protobuf objects. The encoders are in :mod:`psoviz.record.mcap_encode`.
+  filling Protobuf objects. The encoders are in :mod:`psoviz.formats.mcap.encode`.
 * Foxglove messages for viewers: the waypoints as a ``foxglove.PointCloud``,
   the world and the global best's path as ``foxglove.SceneUpdate`` (drawn by
   Foxglove) and again as dotted point clouds (drawn by Rerun, which does not
   draw SceneUpdate), events as ``foxglove.Log``.
 * Log and publish time of iteration ``i`` are ``i`` seconds: never wall clock,
   so the same run writes the same bytes.
-* The file is written as ``NAME.partial`` and renamed on close. A failed run
+* The file is written under a unique temporary name (``NAME.XXXXXXXX.partial``,
+  created exclusively) and renamed on close. A failed run
   (``close(None)``) leaves nothing; an interrupted one leaves a finished,
   readable file whose ``psoviz.run`` metadata says ``complete: false``.
 """
@@ -33,14 +34,16 @@ import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, BinaryIO
 
-from ..interrupts import HeldInterrupts, signals_deferred
-from ..errors import InputError, RecordingError
+from ...interrupts import HeldInterrupts, signals_deferred
+from ...errors import InputError, RecordingError
+from ...outputs import PartialFile
+from ..lifecycle import RecordedIterations
 from . import schema as S
-from .mcap_encode import Encoders
+from .encode import Encoders
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..planner import Result, RunInfo
-    from ..pso import SwarmState
+    from ...planner import Result, RunInfo
+    from ...pso import SwarmState
 
 __all__ = ["McapRecorder", "COMPRESSIONS", "DEFAULT_COMPRESSION", "CHUNK_SIZE"]
 
@@ -49,9 +52,9 @@ DEFAULT_COMPRESSION = "lz4"  # measured against zstd: benchmarks/bench_recording
 CHUNK_SIZE = 1 << 20  # bytes of uncompressed messages per chunk: what the writer holds in memory
 
 
-def _open_output(path: Path) -> BinaryIO:
+def _open_output(fd: int) -> BinaryIO:
     """The seam tests use to simulate a full disk."""
-    return open(path, "wb")
+    return open(fd, "wb")
 
 
 class McapRecorder:
@@ -66,22 +69,19 @@ class McapRecorder:
     def __init__(
         self, path: str | os.PathLike[str], *, record_every: int = 1, compression: str = DEFAULT_COMPRESSION
     ):
-        if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
-            raise InputError(f"record_every: expected a whole number >= 1, got {record_every!r}")
+        self._iterations = RecordedIterations(record_every)
         if compression not in COMPRESSIONS:
             raise InputError(f"compression: expected one of {', '.join(COMPRESSIONS)}, got {compression!r}")
         self.compression = compression
         self.path = Path(path)
-        self.partial = self.path.with_name(self.path.name + ".partial")
+        self.partial: Path | None = None  # the temporary file, once open() has created it
+        self._partial: PartialFile | None = None
         self.record_every = record_every
         self._file: BinaryIO | None = None
         self._writer: Any = None
         self._enc: Encoders | None = None
         self._channels: dict[str, int] = {}
         self._closed = False
-        self._last_seen: int | None = None  # last iteration handed to write()
-        self._last_swarm: int | None = None  # last iteration written to /psoviz/swarm
-        self._swarm_messages = 0
         self._last_leader: tuple[int, float] | None = None  # (gbest index, gbest cost) last drawn
         self._gbest_path: Any = None  # its route: a personal best moves only when its cost falls
         self._cost: Any = None
@@ -94,9 +94,12 @@ class McapRecorder:
         from mcap.exceptions import UnsupportedCompressionError
         from mcap.writer import CompressionType, Writer
 
+        self._partial = PartialFile(self.path)
+        self.partial = self._partial.temp
         try:
-            self._file = _open_output(self.partial)
+            self._file = _open_output(self._partial.release_fd())
         except OSError as exc:
+            self._abort()
             raise RecordingError(f"cannot write recording {self.path}: {_reason(exc)}") from None
         self._enc = enc
         self._cost = run.cost
@@ -138,7 +141,7 @@ class McapRecorder:
             raise
 
     def write(self, state: SwarmState) -> None:
-        self._write(state, whole=state.is_last or state.iteration % self.record_every == 0)
+        self._write(state, whole=self._iterations.is_whole(state))
 
     def _write(self, state: SwarmState, whole: bool) -> None:
         """One iteration's messages; ``whole`` adds the per-particle topics."""
@@ -163,11 +166,8 @@ class McapRecorder:
         for event in state.events:
             messages.append((S.TOPIC_EVENTS, enc.log(i, event)))
         # Bookkeeping first: a Ctrl-C held during the commit is raised once it is written.
-        self._last_seen = i
+        self._iterations.saw(i, whole)
         self._last_leader = leader
-        if whole:
-            self._last_swarm = i
-            self._swarm_messages += 1
         self._commit(i, messages)
 
     def close(self, result: Result | None) -> None:
@@ -203,11 +203,11 @@ class McapRecorder:
             raise RecordingError(f"recording {self.path} is not open")
         final = result.final_state
         i = final.iteration
-        if i != self._last_seen:
+        small, swarm = self._iterations.owed(final)
+        if small:
             self._write(final, whole=True)
-        elif i != self._last_swarm:
-            self._last_swarm = i
-            self._swarm_messages += 1
+        elif swarm:
+            self._iterations.saw_whole(i)
             self._commit(i, [(S.TOPIC_SWARM, enc.swarm_parts(final)), (S.TOPIC_POINTS, enc.points_parts(final))])
         closing = (
             f"run interrupted at iteration {result.iterations}: the recording is incomplete"
@@ -215,14 +215,14 @@ class McapRecorder:
             else f"run complete: {result.stop_reason} after {result.iterations} iterations, "
             f"path length {result.path_length:.6g}"
         )
-        self._add(S.TOPIC_SUMMARY, i, enc.summary(result, self._swarm_messages))
+        self._add(S.TOPIC_SUMMARY, i, enc.summary(result, self._iterations.whole))
         self._add(S.TOPIC_EVENTS, i, enc.log(i, closing))
-        writer.add_metadata(S.MCAP_RUN_METADATA, _run_metadata(result, self._swarm_messages))
+        writer.add_metadata(S.MCAP_RUN_METADATA, _run_metadata(result, self._iterations.whole))
         writer.finish()
         self._file.flush()
         self._file.close()
         self._file = None
-        os.replace(self.partial, self.path)
+        self._partial.commit()
 
     def __enter__(self) -> "McapRecorder":
         return self
@@ -259,8 +259,8 @@ class McapRecorder:
             with contextlib.suppress(OSError):
                 self._file.close()
             self._file = None
-        with contextlib.suppress(OSError):
-            self.partial.unlink(missing_ok=True)
+        if self._partial is not None:
+            self._partial.discard()
 
 
 def _reason(exc: OSError) -> str:
@@ -272,23 +272,21 @@ def _number(x: float) -> str:
 
 
 def _run_metadata(result: Result, swarm_messages: int) -> dict[str, str]:
-    from ..planner import versions
-
-    s = result.scenario
+    summary = result.to_dict(json_safe=False)
     data = {
         "format_version": str(S.MCAP_FORMAT_VERSION),
         "complete": "false" if result.interrupted else "true",
         "interrupted": "true" if result.interrupted else "false",
-        "stop_reason": result.stop_reason,
-        "iterations": str(result.iterations),
+        "stop_reason": summary["stop_reason"],
+        "iterations": str(summary["iterations"]),
         "swarm_messages": str(swarm_messages),
-        "scenario": s.name,
-        "seed": str(result.seed),
-        "particles": str(s.pso.particles),
-        "waypoints": str(s.pso.waypoints),
-        "gbest_cost": _number(result.cost),
-        "path_length": _number(result.path_length),
-        "collision_free": "true" if result.collision_free else "false",
-        "psoviz_version": versions()["psoviz"],
+        "scenario": summary["scenario"],
+        "seed": str(summary["seed"]),
+        "particles": str(summary["particles"]),
+        "waypoints": str(summary["waypoints"]),
+        "gbest_cost": _number(summary["cost"]),
+        "path_length": _number(summary["path_length"]),
+        "collision_free": "true" if summary["collision_free"] else "false",
+        "psoviz_version": summary["versions"]["psoviz"],
     }
     return dict(sorted(data.items()))
