@@ -106,21 +106,34 @@ def test_a_terminated_web_viewer_releases_its_ports(recording):
     assert not _port_in_use(grpc_port) and not _port_in_use(page_port)
 
 
+def _wait_for_psoviz_to_start(process: subprocess.Popen, timeout: float = 30) -> None:
+    """Until psoviz's first line has run: it catches SIGTERM (bit 15 of the kernel's SigCgt mask)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and process.poll() is None:
+        status = Path(f"/proc/{process.pid}/status").read_text()
+        caught = int(next(line for line in status.splitlines() if line.startswith("SigCgt:")).split()[1], 16)
+        if caught & (1 << (signal.SIGTERM - 1)):
+            return
+        time.sleep(0.005)
+
+
 ENTRY_POINTS = {"python -m psoviz": [sys.executable, "-m", "psoviz"],
                 "psoviz": [str(Path(sys.executable).with_name("psoviz"))]}
 
 
 @pytest.mark.parametrize("entry", ENTRY_POINTS)
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
-@pytest.mark.parametrize("delay", [0.15, 0.25, 0.35, 0.6])
+@pytest.mark.parametrize("delay", [0.0, 0.1, 0.2, 0.3, 0.5])
 def test_a_signal_during_startup_exits_130_with_one_line(tmp_path, entry, signum, delay):
     # While Python imports click, numpy, scipy and the planner: no traceback, whatever was loading.
-    # (Before psoviz's first line runs, ~0.05 s of interpreter start-up, Python's defaults apply.)
+    # (Before psoviz's first line runs, ~0.05 s of interpreter start-up, Python's defaults apply:
+    # the test starts counting when psoviz has taken over SIGTERM.)
     command = ENTRY_POINTS[entry]
     if not Path(command[0]).exists():
         pytest.skip(f"{command[0]} is not installed (not an installed environment)")
     process = subprocess.Popen([*command, "run", str(SCENARIOS / "three_obstacles.yaml"), "--out", str(tmp_path), "-q"],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    _wait_for_psoviz_to_start(process)
     time.sleep(delay)
     process.send_signal(signum)
     _, stderr = process.communicate(timeout=60)
