@@ -5,6 +5,7 @@ waypoints, goal. The cost is::
 
     total = length + collision + bounds
     collision = penalty * (length inside + escape depth) + infeasible_offset * [length inside > 0]
+    (length inside: in the open obstacles, or along a seam of touching ones or of one and the border)
     bounds    = penalty * (length outside the world shrunk by the clearance) + infeasible_offset * [that > 0]
 
 The length-proportional part pulls colliding paths out smoothly; the offset
@@ -20,7 +21,7 @@ from typing import Protocol
 
 import numpy as np
 
-from .geometry import CONTACT_TOLERANCE, escape_depth, interior_length, outside_length, segment_lengths
+from .geometry import CONTACT_TOLERANCE, escape_depth, interior_length, outside_length, seam_length, segment_lengths
 from .scenario import Scenario
 
 __all__ = ["CostTerms", "SwarmCost", "PathCost", "make_cost"]
@@ -121,6 +122,12 @@ class PathCost:
         inside = interior_length(a, b, self.rects, lengths)  # (n, K+1, M)
         depth = escape_depth(a, b, self.rects, inside > CONTACT_TOLERANCE)
         inside, depth = inside.sum(axis=(-1, -2)), depth.sum(axis=(-1, -2))
+        # Along a seam between touching obstacles or an obstacle and the border: inside their
+        # union though in no open interior. Usually no segment is a candidate; adding zeros
+        # would leave the bits as they are anyway.
+        seam = seam_length(a, b, self.rects, self.box).sum(axis=-1)
+        if seam.any():
+            inside = inside + seam
         outside = outside_length(a, b, self.box).sum(axis=-1)
         return CostTerms(
             length=lengths.sum(axis=-1),

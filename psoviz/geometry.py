@@ -21,6 +21,7 @@ __all__ = [
     "outside_length",
     "escape_depth",
     "seam_length",
+    "border_frame",
     "path_collision_length",
     "segment_lengths",
     "polyline_length",
@@ -208,39 +209,75 @@ def outside_length(a: np.ndarray, b: np.ndarray, box: np.ndarray) -> np.ndarray:
     return np.maximum(length * (1.0 - inside), 0.0)
 
 
-def seam_length(a: np.ndarray, b: np.ndarray, rects: np.ndarray) -> np.ndarray:
+def border_frame(box: np.ndarray) -> np.ndarray:
+    """The outside of the closed box ``(4,)`` as four overlapping rectangles ``(4, 4)``.
+
+    The outside of the world is one more obstacle for the seam rule: an obstacle flush with the
+    border leaves a zero-width seam between them that a path must not run along. The pieces
+    overlap at the corners so that they leave no seams among themselves; any thickness would
+    do (only their inner edges meet the world), the box's extent keeps them in scale.
+    """
+    x0, y0, x1, y1 = (float(v) for v in box)
+    t = max(x1 - x0, y1 - y0, 1.0)
+    return np.array([
+        [x0 - t, y0 - t, x0, y1 + t],  # left
+        [x1, y0 - t, x1 + t, y1 + t],  # right
+        [x0 - t, y0 - t, x1 + t, y0],  # bottom
+        [x0 - t, y1, x1 + t, y1 + t],  # top
+    ])
+
+
+def seam_length(a: np.ndarray, b: np.ndarray, rects: np.ndarray, box: np.ndarray | None = None) -> np.ndarray:
     """Length of axis-parallel segments running along a seam between rectangles.
 
     A segment on the shared edge of two touching obstacles is inside neither
     open interior but inside their union, e.g. along ``y = 1`` between cells
-    ``[4,5]x[0,1]`` and ``[4,5]x[1,2]``. Exact for any layout: the segment is
-    split at every rectangle edge and each piece is tested for being covered
-    from both sides. ``a``, ``b``: ``(S, 2)``; returns ``(S,)``.
+    ``[4,5]x[0,1]`` and ``[4,5]x[1,2]``. With ``box`` the outside of the box is
+    one more obstacle (:func:`border_frame`), so a path may not run between the
+    border and an obstacle flush with it either. Exact for any layout: the
+    segment is split at every rectangle edge and each piece counts when it is
+    covered from both sides but lies in no open interior (that length is
+    :func:`interior_length`'s). ``a``, ``b``: ``(..., 2)``; returns ``(...)``.
     """
+    a, b = _segments(a, b)
+    shape = a.shape[:-1]
+    a, b = a.reshape(-1, 2), b.reshape(-1, 2)
+    rects = _inexact(rects).reshape(-1, 4)
+    if box is not None:
+        rects = np.concatenate([rects, border_frame(box)])
     out = np.zeros(a.shape[0])
     if rects.shape[0] < 2:
-        return out
-    for axis in (0, 1):
-        along, across = axis, 1 - axis
-        on_line = (a[:, across] == b[:, across]) & (a[:, along] != b[:, along])
-        line = a[:, across][:, None]
-        on_some_edge = ((rects[None, :, across] == line) | (rects[None, :, across + 2] == line)).any(axis=1)
-        for s in np.flatnonzero(on_line & on_some_edge):
-            lo, hi = sorted((a[s, along], b[s, along]))
-            cuts = np.unique(np.clip(np.concatenate(([lo, hi], rects[:, along], rects[:, along + 2])), lo, hi))
-            mids, widths = (cuts[1:] + cuts[:-1]) / 2, np.diff(cuts)
-            c = a[s, across]
-            spans = (rects[None, :, along] < mids[:, None]) & (mids[:, None] < rects[None, :, along + 2])
-            above = (spans & (rects[None, :, across] <= c) & (c < rects[None, :, across + 2])).any(axis=1)
-            below = (spans & (rects[None, :, across] < c) & (c <= rects[None, :, across + 2])).any(axis=1)
-            out[s] += widths[above & below].sum()
-    return out
+        return out.reshape(shape)
+    for along in (0, 1):
+        across = 1 - along
+        # Candidates first (usually none): axis-parallel segments on some rectangle's edge line.
+        line = a[:, across]
+        candidates = np.flatnonzero((line == b[:, across]) & (a[:, along] != b[:, along]))
+        if candidates.size == 0:
+            continue
+        c = line[candidates][:, None]
+        on_edge = ((rects[None, :, across] == c) | (rects[None, :, across + 2] == c)).any(axis=1)
+        candidates, c = candidates[on_edge], c[on_edge][:, :, None]  # c: (C, 1, 1)
+        if candidates.size == 0:
+            continue
+        lo = np.minimum(a[candidates, along], b[candidates, along])[:, None]
+        hi = np.maximum(a[candidates, along], b[candidates, along])[:, None]
+        edges = np.broadcast_to(rects[:, [along, along + 2]].reshape(1, -1), (len(candidates), 2 * len(rects)))
+        cuts = np.sort(np.clip(np.concatenate([lo, hi, edges], axis=1), lo, hi), axis=1)  # (C, 2M+2)
+        mids, widths = (cuts[:, 1:] + cuts[:, :-1])[..., None] / 2, np.diff(cuts, axis=1)
+        spans = (rects[:, along] < mids) & (mids < rects[:, along + 2])  # (C, pieces, M)
+        low, high = rects[:, across], rects[:, across + 2]
+        above = (spans & (low <= c) & (c < high)).any(axis=-1)
+        below = (spans & (low < c) & (c <= high)).any(axis=-1)
+        within = (spans & (low < c) & (c < high)).any(axis=-1)
+        out[candidates] += np.where(above & below & ~within, widths, 0.0).sum(axis=1)
+    return out.reshape(shape)
 
 
 def path_collision_length(path: np.ndarray, rects: np.ndarray, box: np.ndarray) -> tuple[float, float]:
     """Exact verification of one path ``(P, 2)``: (length in obstacles, length out of bounds)."""
     a, b = path[:-1], path[1:]
-    inside = interior_length(a, b, rects).sum() + seam_length(a, b, rects).sum()
+    inside = interior_length(a, b, rects).sum() + seam_length(a, b, rects, box).sum()
     return float(inside), float(outside_length(a, b, box).sum())
 
 

@@ -74,7 +74,7 @@ def visibility_optimum(scenario: Scenario) -> Optimum:
         blocked |= outside_length(a, b, box) > CONTACT_TOLERANCE
         keep[lo:lo + chunk] = ~blocked
     i, j = i[keep], j[keep]
-    seams = seam_length(nodes[i], nodes[j], rects) > CONTACT_TOLERANCE
+    seams = seam_length(nodes[i], nodes[j], rects, box) > CONTACT_TOLERANCE
     i, j = i[~seams], j[~seams]
     weights = np.linalg.norm(nodes[i] - nodes[j], axis=1)
     return _shortest(nodes, i, j, weights, "visibility graph")
