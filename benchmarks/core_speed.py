@@ -2,6 +2,7 @@
 
     python benchmarks/core_speed.py            # the full table (a few minutes on 2 cores)
     python benchmarks/core_speed.py --quick    # fewer repetitions
+    python benchmarks/core_speed.py --median   # median ms per iteration at 100 particles (A/B of a change)
 
 No recorders: this is the bare ``psoviz.plan`` loop. Worlds are 100 x 100 with
 3 or 30 obstacles of 4 x 4 at fixed pseudo-random places (seed 1). Cost evaluations
@@ -54,10 +55,28 @@ def evaluations_per_second(scenario: psoviz.Scenario, repeats: int) -> float:
     return scenario.pso.particles / best
 
 
+def median_milliseconds(obstacles: int, runs: int = 21) -> float:
+    """Median over seeds of the wall time per iteration of 300-iteration runs at 100 particles."""
+    scenario = world(obstacles, 100, 8, 300)
+    optimum = psoviz.optimum_for(scenario)
+    psoviz.plan(scenario, seed=0, optimum=optimum)  # untimed: first-use costs
+    times = []
+    for seed in range(runs):
+        began = time.perf_counter()
+        result = psoviz.plan(scenario, seed=seed, optimum=optimum)
+        times.append((time.perf_counter() - began) / (result.iterations + 1))
+    return 1000 * float(np.median(times))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--median", action="store_true")
     args = parser.parse_args()
+    if args.median:
+        for obstacles in (3, 30):
+            print(f"100 particles, K = 8, {obstacles:>2} obstacles: median {median_milliseconds(obstacles):.4f} ms/iteration")
+        return
     repeats = 1 if args.quick else 3
 
     print("Iterations per second (K = 8, best of runs):")
