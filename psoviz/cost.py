@@ -21,7 +21,10 @@ from typing import Protocol
 
 import numpy as np
 
-from .geometry import CONTACT_TOLERANCE, escape_depth, interior_length, outside_length, seam_length, segment_lengths
+from .geometry import (
+    CONTACT_TOLERANCE, border_frame, escape_depth, interior_length, outside_length, seam_length, seam_lines,
+    segment_lengths,
+)
 from .scenario import Scenario
 
 __all__ = ["CostTerms", "SwarmCost", "PathCost", "make_cost"]
@@ -76,6 +79,10 @@ class PathCost:
         self.goal = np.asarray(scenario.goal, dtype=float)
         self.rects = scenario.obstacle_bounds(inflated=True)
         self.box = scenario.free_box()
+        # The obstacles and the outside of the world, for the seams between them; most layouts
+        # have none, and then the cost skips the test (measured: 35 us of a 100-particle step).
+        self.walls = np.concatenate([self.rects, border_frame(self.box)])
+        self.seams = any(line.size for line in seam_lines(self.walls))
         self.penalty = scenario.pso.penalty
         self.infeasible_offset = scenario.pso.infeasible_offset
 
@@ -122,12 +129,10 @@ class PathCost:
         inside = interior_length(a, b, self.rects, lengths)  # (n, K+1, M)
         depth = escape_depth(a, b, self.rects, inside > CONTACT_TOLERANCE)
         inside, depth = inside.sum(axis=(-1, -2)), depth.sum(axis=(-1, -2))
-        # Along a seam between touching obstacles or an obstacle and the border: inside their
-        # union though in no open interior. Usually no segment is a candidate; adding zeros
-        # would leave the bits as they are anyway.
-        seam = seam_length(a, b, self.rects, self.box).sum(axis=-1)
-        if seam.any():
-            inside = inside + seam
+        if self.seams:
+            # Along a seam between touching obstacles or an obstacle and the border: inside
+            # their union though in no open interior.
+            inside = inside + seam_length(a, b, self.walls).sum(axis=-1)
         outside = outside_length(a, b, self.box).sum(axis=-1)
         return CostTerms(
             length=lengths.sum(axis=-1),

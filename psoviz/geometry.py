@@ -227,6 +227,16 @@ def border_frame(box: np.ndarray) -> np.ndarray:
     ])
 
 
+def seam_lines(rects: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The lines a seam can lie on: ``(x values, y values)`` that are one rectangle's low edge and another's high.
+
+    A piece of a seam lies in no open interior, so both rectangles covering it from either
+    side have an edge on its line. Without such a line (the usual layout) there is no seam.
+    """
+    rects = _inexact(rects).reshape(-1, 4)
+    return np.intersect1d(rects[:, 0], rects[:, 2]), np.intersect1d(rects[:, 1], rects[:, 3])
+
+
 def seam_length(a: np.ndarray, b: np.ndarray, rects: np.ndarray, box: np.ndarray | None = None) -> np.ndarray:
     """Length of axis-parallel segments running along a seam between rectangles.
 
@@ -248,18 +258,18 @@ def seam_length(a: np.ndarray, b: np.ndarray, rects: np.ndarray, box: np.ndarray
     out = np.zeros(a.shape[0])
     if rects.shape[0] < 2:
         return out.reshape(shape)
+    lines = seam_lines(rects)
     for along in (0, 1):
         across = 1 - along
-        # Candidates first (usually none): axis-parallel segments on some rectangle's edge line.
+        # Candidates first (usually none): axis-parallel segments on a line a seam can lie on.
         line = a[:, across]
-        candidates = np.flatnonzero((line == b[:, across]) & (a[:, along] != b[:, along]))
+        parallel = (line == b[:, across]) & (a[:, along] != b[:, along])
+        if lines[across].size == 0 or not parallel.any():
+            continue
+        candidates = np.flatnonzero(parallel & np.isin(line, lines[across]))
         if candidates.size == 0:
             continue
-        c = line[candidates][:, None]
-        on_edge = ((rects[None, :, across] == c) | (rects[None, :, across + 2] == c)).any(axis=1)
-        candidates, c = candidates[on_edge], c[on_edge][:, :, None]  # c: (C, 1, 1)
-        if candidates.size == 0:
-            continue
+        c = line[candidates][:, None, None]  # (C, 1, 1)
         lo = np.minimum(a[candidates, along], b[candidates, along])[:, None]
         hi = np.maximum(a[candidates, along], b[candidates, along])[:, None]
         edges = np.broadcast_to(rects[:, [along, along + 2]].reshape(1, -1), (len(candidates), 2 * len(rects)))
