@@ -183,6 +183,7 @@ def plan(
         if settings.init == "expert" and optimum.reachable:
             seeds = cost.encode(optimum.path, settings.waypoints)[None]
         state = pso.initialize(settings, cost, bounds, scenario.start, scenario.goal, rng, seeds)
+        limits = pso.SwarmLimits.of(settings, bounds, state.positions.shape)
         held.install()
         while True:
             if first_feasible is None and state.gbest_collision_free:
@@ -198,7 +199,7 @@ def plan(
                 held.release()  # a held Ctrl-C raises KeyboardInterrupt here, between iterations
             if reason is not None:
                 break
-            state = pso.step(state, settings, cost, bounds, rng)
+            state = pso.step(state, settings, cost, bounds, rng, limits)
     except KeyboardInterrupt:
         reason = "interrupted"
     except BaseException:

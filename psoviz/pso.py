@@ -28,8 +28,10 @@ snapshot an observer can keep.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
-from functools import cached_property, lru_cache
+from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 
@@ -37,7 +39,7 @@ from .cost import CostTerms, SwarmCost
 from .geometry import segment_lengths
 from .scenario import PSOSettings
 
-__all__ = ["SwarmState", "initialize", "mark_stopped", "step", "stop_reason"]
+__all__ = ["SwarmLimits", "SwarmState", "initialize", "mark_stopped", "step", "stop_reason"]
 
 # Initialization, not tuned per scenario (see _random_paths):
 ONE_VIA_SHARE = 0.5  # share of particles detouring through one via point; the others through two
@@ -60,17 +62,17 @@ def _frozen(array: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class SwarmState:
-    """The swarm after one iteration (iteration 0 is the initial swarm)."""
+    """The swarm after one iteration (iteration 0 is the initial swarm). Its arrays are read-only."""
 
     iteration: int
-    positions: np.ndarray  # (n, K, 2)
-    velocities: np.ndarray  # (n, K, 2)
+    positions: np.ndarray  # (n, K, 2) x
+    velocities: np.ndarray  # (n, K, 2) v
     costs: np.ndarray  # (n,) total cost of the current positions
     terms: CostTerms  # the named terms behind ``costs``
-    pbest_positions: np.ndarray  # (n, K, 2)
+    pbest_positions: np.ndarray  # (n, K, 2) pbest
     pbest_costs: np.ndarray  # (n,)
     pbest_lengths: np.ndarray  # (n,) path length of each personal best
-    gbest_index: int  # the particle whose personal best is the global best (tau)
+    gbest_index: int  # tau: the particle whose personal best is the global best
     inertia: float  # omega used to reach this state
     rho: float  # GCPSO search radius for the next step
     successes: int  # consecutive iterations in which the global best improved
@@ -78,6 +80,12 @@ class SwarmState:
     stall: int  # iterations since the global best last improved by more than epsilon
     events: tuple[str, ...] = ()  # what happened in this iteration, in words
     subswarm: np.ndarray | None = None  # (n,) the island of each particle, all 0 once merged
+
+    def __post_init__(self) -> None:
+        for name in _ARRAYS:
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, _frozen(value))
 
     @property
     def particles(self) -> int:
@@ -107,31 +115,20 @@ class SwarmState:
 
     @cached_property
     def metrics(self) -> dict[str, float]:
-        """Convergence diagnostics of this iteration, computed once however many sinks ask.
-
-        Written with bare ufunc reductions: the same arithmetic, summed in the same order, as
-        ``mean`` and ``np.linalg.norm(axis=...)``, so the same bits (a recorder test compares
-        them), at well under half their call overhead; every recorder pays this once per
-        iteration.
-        """
+        """Convergence diagnostics of this iteration, computed once however many sinks ask."""
         n = self.particles
-        add, sqrt = np.add.reduce, np.sqrt
-        flat = self.positions.reshape(n, -1)
-        deviation = flat - add(flat, axis=0) / n  # from the centroid, in the 2K-dim search space
-        squares = self.velocities * self.velocities
-        # (n, K) per-waypoint speed; a sum of two is a + b whichever way it is reduced
-        speeds = sqrt(squares[..., 0] + squares[..., 1])
-        costs = self.costs
-        feasible = np.count_nonzero(self.terms.collision_free)
+        deviation = self.positions.reshape(n, -1)
+        deviation = deviation - deviation.mean(axis=0)  # from the centroid, in the 2K-dim search space
+        speeds = np.linalg.norm(self.velocities, axis=-1)  # (n, K) per-waypoint speed
         return {
             "gbest_cost": self.gbest_cost,
             "gbest_length": self.gbest_length,
-            "mean_cost": float(add(costs) / n),
-            "median_cost": float(np.median(costs)),
+            "mean_cost": float(self.costs.mean()),
+            "median_cost": float(np.median(self.costs)),
             # Mean distance to the swarm's centroid in the 2K-dimensional search space.
-            "diversity": float(add(sqrt(add(deviation * deviation, axis=1))) / n),
-            "mean_speed": float(add(speeds, axis=None) / speeds.size),
-            "feasible_fraction": float(feasible / n),
+            "diversity": float(np.linalg.norm(deviation, axis=1).mean()),
+            "mean_speed": float(speeds.mean()),
+            "feasible_fraction": float(np.count_nonzero(self.terms.collision_free) / n),
             "rho": float(self.rho),
             "inertia": float(self.inertia),
             "subswarms": float(self.subswarm.max() + 1),
@@ -141,33 +138,31 @@ class SwarmState:
 _ARRAYS = ("positions", "velocities", "costs", "pbest_positions", "pbest_costs", "pbest_lengths", "subswarm")
 
 
-def _make_state(**fields) -> SwarmState:
-    """A state of fresh arrays (or ones already frozen), made read-only here for good."""
-    for key in _ARRAYS:
-        fields[key] = _frozen(fields[key])
-    # What the frozen dataclass's __init__ does, without its object.__setattr__ per field (2 us,
-    # 4% of a 100-particle step). Every field is given, so no default is skipped.
-    state = object.__new__(SwarmState)
-    state.__dict__.update(fields)
-    return state
-
-
 def _extent(bounds: np.ndarray) -> np.ndarray:
     return bounds[2:] - bounds[:2]
 
 
-@lru_cache(maxsize=2)  # ~5 MB an entry at 10,000 particles: the run in progress and one more
-def _limits(clamp: float, bounds: bytes, shape: tuple[int, ...]) -> tuple[np.ndarray, ...]:
-    """``(-v_max, v_max, lower, upper)`` broadcast to a swarm's shape, read-only: built once per run.
+@dataclass(frozen=True, eq=False)
+class SwarmLimits:
+    """A run's constant clamps, each broadcast to the swarm's shape ``(n, K, 2)``: built once per run.
 
     Full-size operands rather than ``(2,)`` ones: numpy runs a ``(2,)`` operand broadcast over
-    ``(n, K, 2)`` in an inner loop of two elements, which makes each clamp several times slower.
-    ``bounds`` is the float64 box's bytes: as floats, a box at -0.0 would hit one cached at 0.0
-    and the clamped waypoints' zeros would change sign with what ran before in the process.
+    ``(n, K, 2)`` in an inner loop of two elements. Measured (np.maximum in place, numpy 2,
+    best of 5 x 2,000): 6.1 us with a (2,) operand vs 0.8 us full-size at 100 particles, 433 vs
+    62 us at 10,000; a step clamps four times.
     """
-    box = np.frombuffer(bounds, dtype=float)
-    v_max = clamp * _extent(box)
-    return tuple(_frozen(np.broadcast_to(limit, shape).copy()) for limit in (-v_max, v_max, box[:2], box[2:]))
+
+    velocity_low: np.ndarray  # -v_max
+    velocity_high: np.ndarray  # v_max = velocity_clamp * the world's extent
+    lower: np.ndarray  # the box's lower corner
+    upper: np.ndarray  # its upper corner
+
+    @classmethod
+    def of(cls, settings: PSOSettings, bounds: np.ndarray, shape: tuple[int, ...]) -> "SwarmLimits":
+        box = np.asarray(bounds, dtype=float)
+        v_max = settings.velocity_clamp * _extent(box)
+        limits = (-v_max, v_max, box[:2], box[2:])
+        return cls(*(_frozen(np.broadcast_to(limit, shape).copy()) for limit in limits))
 
 
 def _subswarms(settings: PSOSettings) -> int:
@@ -234,7 +229,7 @@ def initialize(
     terms = cost(positions)
     costs = terms.total
     gbest = int(np.argmin(costs))
-    return _make_state(
+    return SwarmState(
         iteration=0, positions=positions, velocities=velocities, costs=costs, terms=terms,
         pbest_positions=positions.copy(), pbest_costs=costs.copy(), pbest_lengths=terms.length.copy(),
         gbest_index=gbest,
@@ -250,103 +245,175 @@ def step(
     cost: SwarmCost,
     bounds: np.ndarray,
     rng: np.random.Generator,
+    limits: SwarmLimits | None = None,
 ) -> SwarmState:
-    """One PSO iteration: eqs. (3)-(5), then (1)-(2) and the GCPSO radius update."""
-    omega = settings.inertia(state.iteration)
-    x, v, pbest = state.positions, state.velocities, state.pbest_positions
-    tau = state.gbest_index
-    subswarm = state.subswarm
-    count = int(subswarm.max()) + 1
-    # One draw for r1, r2 and r3: the numbers of one draw each, in the same order, at one call's cost.
-    size = x.size
-    draws = rng.random(2 * size + (size // len(x) if settings.gcpso else 0))
-    r1, r2 = draws[:size].reshape(x.shape), draws[size : 2 * size].reshape(x.shape)
-    # (3) as omega v + (c1 r1)(pbest - x) + (c2 r2)(social - x), summed left to right, in place
-    # in fresh arrays: the same arithmetic with fewer allocations (and page faults, for large swarms).
-    gap = pbest - x
-    velocities = omega * v
-    if settings.gcpso:
-        # (5) gbest - x[tau] + omega v[tau] + rho (1 - 2 r3), taking the first two from (3)'s terms.
-        r3 = draws[2 * size :].reshape(x.shape[1:])
-        perturbed = gap[tau] + velocities[tau] + state.rho * (1.0 - 2.0 * r3)
-    r1 *= settings.c1
-    r1 *= gap
-    velocities += r1
-    # Each particle follows the best of its own sub-swarm; with one sub-swarm that is gbest (2).
-    if count > 1:
-        followed = _leaders(state.pbest_costs, count)[subswarm]
-        social = pbest.take(followed, axis=0, out=gap, mode="clip")  # "clip": no buffer; all are valid
-    else:
-        social = pbest[tau]
-    np.subtract(social, x, out=gap)
-    r2 *= settings.c2
-    r2 *= gap
-    velocities += r2
-    if settings.gcpso:
-        velocities[tau] = perturbed
-    low, high, lower, upper = _limits(settings.velocity_clamp, np.asarray(bounds, dtype=float).tobytes(), x.shape)
-    # np.minimum/np.maximum rather than np.clip: the same values, a fifth of the call overhead.
-    np.maximum(velocities, low, out=velocities)
-    np.minimum(velocities, high, out=velocities)
-    moved = np.add(x, velocities, out=r1)  # (4), in r1's buffer
-    # The world is a hard wall: a waypoint stops at the border and loses that velocity component.
-    # The positions take the gaps' buffer.
-    positions = np.maximum(moved, lower, out=gap)
-    np.minimum(positions, upper, out=positions)
-    np.putmask(velocities, positions != moved, 0.0)
+    """One PSO iteration: move (eqs. 3-5), evaluate, the bests (1)-(2) and GCPSO's rho, the merge.
 
+    ``limits``: the run's :class:`SwarmLimits` (``plan`` builds them once); built here if not given.
+    """
+    if limits is None:
+        limits = SwarmLimits.of(settings, bounds, state.positions.shape)
+    omega = settings.inertia(state.iteration)
+    subswarms = int(state.subswarm.max()) + 1
+    positions, velocities = move(state, settings, omega, limits, rng, subswarms)
     terms = cost(positions)
     costs = terms.total
-    improved = costs < state.pbest_costs  # (1)
-    pbest_positions = np.where(improved[:, None, None], positions, state.pbest_positions)
-    pbest_costs = np.where(improved, costs, state.pbest_costs)
-    pbest_lengths = np.where(improved, terms.length, state.pbest_lengths)
-    new_tau = int(pbest_costs.argmin())  # (2)
-    if pbest_costs[tau] <= pbest_costs[new_tau]:
-        new_tau = tau  # a tie (e.g. pbests shared at the merge) keeps the current leader
-    old_best, new_best = state.gbest_cost, float(pbest_costs[new_tau])
-
-    events: list[str] = []
-    success = new_best < old_best
-    if new_tau != tau:
-        # GCPSO restarts its counters whenever another particle takes the lead.
-        successes, failures = 0, 0
-        events.append(f"gbest improved: particle {new_tau} leads, cost {old_best:.6g} -> {new_best:.6g}")
-    elif success:
-        successes, failures = state.successes + 1, 0
-        events.append(f"gbest improved: particle {tau}, cost {old_best:.6g} -> {new_best:.6g}")
-    else:
-        successes, failures = 0, state.failures + 1
-    rho = state.rho
-    if settings.gcpso:
-        if successes > settings.success_threshold:
-            rho *= 2.0
-            events.append(f"perturbation succeeded {successes} times: rho doubled to {rho:.3g}")
-        elif failures > settings.failure_threshold:
-            rho *= 0.5
-            events.append(f"perturbation failed {failures} times: rho halved to {rho:.3g}")
-    stall = 0 if old_best - new_best > settings.epsilon else state.stall + 1
-    if count > 1 and state.iteration + 1 >= settings.merge_iteration:
-        bests = ", ".join(f"{pbest_costs[i]:.6g}" for i in _leaders(pbest_costs, count))
-        events.append(f"merge: {count} sub-swarms join one gbest swarm (their bests {bests})")
-        if settings.merge_share:
-            # The other sub-swarms take the global best as their personal best: pbest costs only fall.
-            losers = subswarm != subswarm[new_tau]
-            pbest_positions = np.where(losers[:, None, None], pbest_positions[new_tau], pbest_positions)
-            pbest_costs = np.where(losers, pbest_costs[new_tau], pbest_costs)
-            pbest_lengths = np.where(losers, pbest_lengths[new_tau], pbest_lengths)
-            events.append(f"merge: {int(losers.sum())} particles take the global best as their personal best")
-        subswarm = np.zeros_like(subswarm)
-        stall = 0
+    bests = personal_bests(state, positions, costs, terms.length)
+    successes, failures, events = _leader_record(state, bests)
+    rho, rho_events = gcpso_radius(state.rho, successes, failures, settings)
+    stall = 0 if state.gbest_cost - float(bests.costs[bests.leader]) > settings.epsilon else state.stall + 1
+    subswarm = state.subswarm
+    events += rho_events
+    if subswarms > 1 and state.iteration + 1 >= settings.merge_iteration:
+        bests, merge_events = merge_subswarms(bests, subswarm, subswarms, settings.merge_share)
+        events += merge_events
+        subswarm, stall = np.zeros_like(subswarm), 0
     if stall == settings.patience:
         events.append(f"stagnation: no improvement above {settings.epsilon:g} for {stall} iterations")
-    return _make_state(
+    return SwarmState(
         iteration=state.iteration + 1, positions=positions, velocities=velocities, costs=costs,
-        terms=terms, pbest_positions=pbest_positions, pbest_costs=pbest_costs,
-        pbest_lengths=pbest_lengths, gbest_index=new_tau,
-        inertia=omega, rho=rho, successes=successes, failures=failures, stall=stall,
-        events=tuple(events), subswarm=subswarm,
+        terms=terms, pbest_positions=bests.positions, pbest_costs=bests.costs, pbest_lengths=bests.lengths,
+        gbest_index=bests.leader, inertia=omega, rho=rho, successes=successes, failures=failures,
+        stall=stall, events=tuple(events), subswarm=subswarm,
     )
+
+
+def move(
+    state: SwarmState, settings: PSOSettings, omega: float, limits: SwarmLimits, rng: np.random.Generator,
+    subswarms: int = 1,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The swarm's next positions and velocities: eqs. (3)-(5), clamped to v_max and the world.
+
+    ``subswarms``: how many islands the swarm is split into now (``state.subswarm.max() + 1``).
+
+    The world is a hard wall: a waypoint stops at the border and loses that velocity component.
+    """
+    r1, r2, r3 = _uniforms(state.positions.shape, settings.gcpso, rng)
+    velocities = velocity(state, settings, omega, r1, r2, subswarms)
+    if settings.gcpso:
+        velocities[state.gbest_index] = perturbed_velocity(state, omega, r3)
+    # np.maximum/np.minimum rather than np.clip: the same values, measured 1.1 vs 3.4 us at
+    # 100 particles (full-size limits, best of 5 x 5,000).
+    np.maximum(velocities, limits.velocity_low, out=velocities)
+    np.minimum(velocities, limits.velocity_high, out=velocities)
+    moved = state.positions + velocities  # (4)
+    positions = np.maximum(moved, limits.lower)
+    np.minimum(positions, limits.upper, out=positions)
+    np.putmask(velocities, positions != moved, 0.0)
+    return positions, velocities
+
+
+def _uniforms(shape: tuple[int, ...], gcpso: bool, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
+    """r1, r2 ``(n, K, 2)`` of eq. (3) and r3 ``(K, 2)`` of eq. (5) (None without GCPSO), in one draw.
+
+    The numbers of one draw each, in the same order, at one call's cost.
+    """
+    size = math.prod(shape)
+    per_particle = size // shape[0]
+    draws = rng.random(2 * size + (per_particle if gcpso else 0))
+    r3 = draws[2 * size :].reshape(shape[1:]) if gcpso else None
+    return draws[:size].reshape(shape), draws[size : 2 * size].reshape(shape), r3
+
+
+def velocity(
+    state: SwarmState, settings: PSOSettings, omega: float, r1: np.ndarray, r2: np.ndarray, subswarms: int = 1
+) -> np.ndarray:
+    """Eq. (3): ``omega v + c1 r1 (pbest - x) + c2 r2 (social - x)``, a fresh ``(n, K, 2)`` array.
+
+    The social best is the best personal best of the particle's own sub-swarm; with one
+    sub-swarm that is gbest, eq. (2).
+    """
+    x, pbest = state.positions, state.pbest_positions
+    return omega * state.velocities + (settings.c1 * r1) * (pbest - x) + (settings.c2 * r2) * (_social(state, subswarms) - x)
+
+
+def _social(state: SwarmState, count: int) -> np.ndarray:
+    """The personal best each particle follows: ``(n, K, 2)``, or gbest's ``(K, 2)`` for one swarm."""
+    if count == 1:
+        return state.pbest_positions[state.gbest_index]
+    # take rather than fancy indexing: the same rows, measured 0.5 vs 1.9 us at 100 particles.
+    return state.pbest_positions.take(_leaders(state.pbest_costs, count)[state.subswarm], axis=0)
+
+
+def perturbed_velocity(state: SwarmState, omega: float, r3: np.ndarray) -> np.ndarray:
+    """Eq. (5), GCPSO: the gbest particle tau's velocity ``gbest - x_tau + omega v_tau + rho (1 - 2 r3)``."""
+    tau = state.gbest_index
+    gap = state.pbest_positions[tau] - state.positions[tau]
+    return gap + omega * state.velocities[tau] + state.rho * (1.0 - 2.0 * r3)
+
+
+class Bests(NamedTuple):
+    """Personal bests after an iteration and the particle holding the global best."""
+
+    positions: np.ndarray  # (n, K, 2)
+    costs: np.ndarray  # (n,)
+    lengths: np.ndarray  # (n,)
+    leader: int  # tau
+
+
+def personal_bests(state: SwarmState, positions: np.ndarray, costs: np.ndarray, lengths: np.ndarray) -> Bests:
+    """Eqs. (1)-(2): each particle keeps the better of its pbest and its new position; gbest the best pbest.
+
+    ``costs``, ``lengths``: the total cost and path length of ``positions``, ``(n,)``.
+    """
+    improved = costs < state.pbest_costs  # (1)
+    pbest_costs = np.where(improved, costs, state.pbest_costs)
+    tau = state.gbest_index
+    leader = int(pbest_costs.argmin())  # (2)
+    if pbest_costs[tau] <= pbest_costs[leader]:
+        leader = tau  # a tie (e.g. pbests shared at the merge) keeps the current leader
+    return Bests(
+        positions=np.where(improved[:, None, None], positions, state.pbest_positions),
+        costs=pbest_costs,
+        lengths=np.where(improved, lengths, state.pbest_lengths),
+        leader=leader,
+    )
+
+
+def _leader_record(state: SwarmState, bests: Bests) -> tuple[int, int, list[str]]:
+    """GCPSO's consecutive successes and failures of the global best, and the improvement event."""
+    tau, leader = state.gbest_index, bests.leader
+    old_best, new_best = state.gbest_cost, float(bests.costs[leader])
+    if leader != tau:
+        # GCPSO restarts its counters whenever another particle takes the lead.
+        return 0, 0, [f"gbest improved: particle {leader} leads, cost {old_best:.6g} -> {new_best:.6g}"]
+    if new_best < old_best:
+        return state.successes + 1, 0, [f"gbest improved: particle {tau}, cost {old_best:.6g} -> {new_best:.6g}"]
+    return 0, state.failures + 1, []
+
+
+def gcpso_radius(rho: float, successes: int, failures: int, settings: PSOSettings) -> tuple[float, list[str]]:
+    """GCPSO's search radius for the next step: doubled after more than s_c successes, halved after f_c failures."""
+    if not settings.gcpso:
+        return rho, []
+    if successes > settings.success_threshold:
+        rho *= 2.0
+        return rho, [f"perturbation succeeded {successes} times: rho doubled to {rho:.3g}"]
+    if failures > settings.failure_threshold:
+        rho *= 0.5
+        return rho, [f"perturbation failed {failures} times: rho halved to {rho:.3g}"]
+    return rho, []
+
+
+def merge_subswarms(bests: Bests, subswarm: np.ndarray, count: int, share: bool) -> tuple[Bests, list[str]]:
+    """The ``count`` islands become one swarm; with ``share`` the others take gbest as their pbest.
+
+    Sharing only lowers pbest costs (gbest is the best of all), so eq. (1) still holds.
+    """
+    leaders = ", ".join(f"{bests.costs[i]:.6g}" for i in _leaders(bests.costs, count))
+    events = [f"merge: {count} sub-swarms join one gbest swarm (their bests {leaders})"]
+    if not share:
+        return bests, events
+    tau = bests.leader
+    losers = subswarm != subswarm[tau]
+    shared = Bests(
+        positions=np.where(losers[:, None, None], bests.positions[tau], bests.positions),
+        costs=np.where(losers, bests.costs[tau], bests.costs),
+        lengths=np.where(losers, bests.lengths[tau], bests.lengths),
+        leader=tau,
+    )
+    events.append(f"merge: {int(losers.sum())} particles take the global best as their personal best")
+    return shared, events
 
 
 def mark_stopped(state: SwarmState, reason: str) -> SwarmState:
