@@ -36,6 +36,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .cost import CostTerms, SwarmCost
+from .events import Event, EventKind
 from .geometry import segment_lengths
 from .scenario import PSOSettings
 
@@ -45,7 +46,6 @@ __all__ = ["SwarmLimits", "SwarmState", "initialize", "mark_stopped", "step", "s
 ONE_VIA_SHARE = 0.5  # share of particles detouring through one via point; the others through two
 WAYPOINT_JITTER = 0.5  # spacing jitter of waypoints along a detour, in units of the even spacing
 INITIAL_SPEED = 0.1  # initial velocities are uniform within this fraction of v_max
-_STOP_EVENT = "stop: "  # the event of a run's last state: "stop: <reason>"
 
 
 def _frozen(array: np.ndarray) -> np.ndarray:
@@ -78,8 +78,9 @@ class SwarmState:
     successes: int  # consecutive iterations in which the global best improved
     failures: int  # consecutive iterations in which it did not
     stall: int  # iterations since the global best last improved by more than epsilon
-    events: tuple[str, ...] = ()  # what happened in this iteration, in words
+    events: tuple[Event, ...] = ()  # what happened in this iteration
     subswarm: np.ndarray | None = None  # (n,) the island of each particle, all 0 once merged
+    stop_reason: str | None = None  # set on the run's last state: "iteration limit" or "converged"
 
     def __post_init__(self) -> None:
         for name in _ARRAYS:
@@ -111,7 +112,7 @@ class SwarmState:
     @property
     def is_last(self) -> bool:
         """Whether the run stops after this state (see :func:`mark_stopped`)."""
-        return any(event.startswith(_STOP_EVENT) for event in self.events)
+        return self.stop_reason is not None
 
     @cached_property
     def metrics(self) -> dict[str, float]:
@@ -234,7 +235,7 @@ def initialize(
         pbest_positions=positions.copy(), pbest_costs=costs.copy(), pbest_lengths=terms.length.copy(),
         gbest_index=gbest,
         inertia=settings.inertia(0), rho=settings.rho * float(_extent(bounds).max()),
-        successes=0, failures=0, stall=0, events=(f"initial gbest: particle {gbest}, cost {costs[gbest]:.6g}",),
+        successes=0, failures=0, stall=0, events=(Event(EventKind.INITIAL, f"initial gbest: particle {gbest}, cost {costs[gbest]:.6g}"),),
         subswarm=np.arange(settings.particles) % _subswarms(settings),
     )
 
@@ -269,7 +270,8 @@ def step(
         events += merge_events
         subswarm, stall = np.zeros_like(subswarm), 0
     if stall == settings.patience:
-        events.append(f"stagnation: no improvement above {settings.epsilon:g} for {stall} iterations")
+        events.append(Event(
+            EventKind.STAGNATION, f"stagnation: no improvement above {settings.epsilon:g} for {stall} iterations"))
     return SwarmState(
         iteration=state.iteration + 1, positions=positions, velocities=velocities, costs=costs,
         terms=terms, pbest_positions=bests.positions, pbest_costs=bests.costs, pbest_lengths=bests.lengths,
@@ -370,38 +372,39 @@ def personal_bests(state: SwarmState, positions: np.ndarray, costs: np.ndarray, 
     )
 
 
-def _leader_record(state: SwarmState, bests: Bests) -> tuple[int, int, list[str]]:
+def _leader_record(state: SwarmState, bests: Bests) -> tuple[int, int, list[Event]]:
     """GCPSO's consecutive successes and failures of the global best, and the improvement event."""
     tau, leader = state.gbest_index, bests.leader
     old_best, new_best = state.gbest_cost, float(bests.costs[leader])
     if leader != tau:
         # GCPSO restarts its counters whenever another particle takes the lead.
-        return 0, 0, [f"gbest improved: particle {leader} leads, cost {old_best:.6g} -> {new_best:.6g}"]
+        return 0, 0, [Event(EventKind.IMPROVED, f"gbest improved: particle {leader} leads, cost {old_best:.6g} -> {new_best:.6g}")]
     if new_best < old_best:
-        return state.successes + 1, 0, [f"gbest improved: particle {tau}, cost {old_best:.6g} -> {new_best:.6g}"]
+        text = f"gbest improved: particle {tau}, cost {old_best:.6g} -> {new_best:.6g}"
+        return state.successes + 1, 0, [Event(EventKind.IMPROVED, text)]
     return 0, state.failures + 1, []
 
 
-def gcpso_radius(rho: float, successes: int, failures: int, settings: PSOSettings) -> tuple[float, list[str]]:
+def gcpso_radius(rho: float, successes: int, failures: int, settings: PSOSettings) -> tuple[float, list[Event]]:
     """GCPSO's search radius for the next step: doubled after more than s_c successes, halved after f_c failures."""
     if not settings.gcpso:
         return rho, []
     if successes > settings.success_threshold:
         rho *= 2.0
-        return rho, [f"perturbation succeeded {successes} times: rho doubled to {rho:.3g}"]
+        return rho, [Event(EventKind.RHO_DOUBLED, f"perturbation succeeded {successes} times: rho doubled to {rho:.3g}")]
     if failures > settings.failure_threshold:
         rho *= 0.5
-        return rho, [f"perturbation failed {failures} times: rho halved to {rho:.3g}"]
+        return rho, [Event(EventKind.RHO_HALVED, f"perturbation failed {failures} times: rho halved to {rho:.3g}")]
     return rho, []
 
 
-def merge_subswarms(bests: Bests, subswarm: np.ndarray, count: int, share: bool) -> tuple[Bests, list[str]]:
+def merge_subswarms(bests: Bests, subswarm: np.ndarray, count: int, share: bool) -> tuple[Bests, list[Event]]:
     """The ``count`` islands become one swarm; with ``share`` the others take gbest as their pbest.
 
     Sharing only lowers pbest costs (gbest is the best of all), so eq. (1) still holds.
     """
     leaders = ", ".join(f"{bests.costs[i]:.6g}" for i in _leaders(bests.costs, count))
-    events = [f"merge: {count} sub-swarms join one gbest swarm (their bests {leaders})"]
+    events = [Event(EventKind.MERGE, f"merge: {count} sub-swarms join one gbest swarm (their bests {leaders})")]
     if not share:
         return bests, events
     tau = bests.leader
@@ -412,13 +415,13 @@ def merge_subswarms(bests: Bests, subswarm: np.ndarray, count: int, share: bool)
         lengths=np.where(losers, bests.lengths[tau], bests.lengths),
         leader=tau,
     )
-    events.append(f"merge: {int(losers.sum())} particles take the global best as their personal best")
+    events.append(Event(EventKind.MERGE, f"merge: {int(losers.sum())} particles take the global best as their personal best"))
     return shared, events
 
 
 def mark_stopped(state: SwarmState, reason: str) -> SwarmState:
-    """The run's last state: ``state`` with the event ``stop: <reason>`` (see ``is_last``)."""
-    return replace(state, events=state.events + (f"{_STOP_EVENT}{reason}",))
+    """The run's last state: ``state`` with its ``stop_reason`` and the event ``stop: <reason>``."""
+    return replace(state, stop_reason=reason, events=state.events + (Event(EventKind.STOP, f"stop: {reason}"),))
 
 
 def stop_reason(state: SwarmState, settings: PSOSettings) -> str | None:

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..errors import RecordingError
+from ..events import Event
 from . import schema as S
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -246,8 +247,9 @@ class Encoders:
         message.timestamp.seconds = seconds
         message.timestamp.nanos = nanos
 
-    def log(self, iteration: int, text: str) -> bytes:
+    def log(self, iteration: int, event: Event) -> bytes:
         Log = self.fg["Log"]
+        text = str(event)
         level = next((lvl for prefix, lvl in _EVENT_LEVELS.items() if prefix in text.split(":")[0]), "INFO")
         message = Log(level=getattr(Log, level), message=text, name="psoviz")
         self._time(message, iteration)

@@ -35,6 +35,7 @@ from typing import TYPE_CHECKING, Any, BinaryIO
 
 from ..interrupts import HeldInterrupts, signals_deferred
 from ..errors import InputError, RecordingError
+from ..events import Event, EventKind
 from . import schema as S
 from .mcap_encode import Encoders
 
@@ -210,10 +211,11 @@ class McapRecorder:
             self._swarm_messages += 1
             self._commit(i, [(S.TOPIC_SWARM, enc.swarm_parts(final)), (S.TOPIC_POINTS, enc.points_parts(final))])
         closing = (
-            f"run interrupted at iteration {result.iterations}: the recording is incomplete"
+            Event(EventKind.RUN_INTERRUPTED,
+                  f"run interrupted at iteration {result.iterations}: the recording is incomplete")
             if result.interrupted
-            else f"run complete: {result.stop_reason} after {result.iterations} iterations, "
-            f"path length {result.path_length:.6g}"
+            else Event(EventKind.RUN_COMPLETE, f"run complete: {result.stop_reason} after {result.iterations} "
+                       f"iterations, path length {result.path_length:.6g}")
         )
         self._add(S.TOPIC_SUMMARY, i, enc.summary(result, self._swarm_messages))
         self._add(S.TOPIC_EVENTS, i, enc.log(i, closing))

@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..errors import InputError, RecordingError
+from ..events import Level
 from ..rerun_binary import has_display, rerun_command
 from . import schema
 from .rerun_scene import default_blueprint, log_static
@@ -67,13 +68,8 @@ def cost_height(costs: np.ndarray, reference_length: float, extent: float) -> np
     return np.minimum(extent / 20.0 * np.log1p(100.0 * excess), extent / 2.0)
 
 
-def _event_level(text: str) -> str:
-    """The TextLog level of a planner event."""
-    if text.startswith("stagnation"):
-        return "WARN"
-    if text.startswith("perturbation"):
-        return "DEBUG"
-    return "INFO"
+# TextLog's spelling of each event level (the levels themselves: psoviz.events.LEVELS).
+_TEXT_LOG_LEVEL = {Level.DEBUG: "DEBUG", Level.INFO: "INFO", Level.WARNING: "WARN"}
 
 
 @lru_cache(maxsize=None)
@@ -140,7 +136,7 @@ class RerunRecorder:
     itself (every particle's path, waypoints, velocities, personal best, cost
     terms and 3D height) is recorded at iterations 0, N, 2N, ... for
     ``record_every=N``, and always at the last one: the state carrying the
-    ``stop: ...`` event, or ``result.final_state`` of an interrupted run.
+    ``stop_reason``, or ``result.final_state`` of an interrupted run.
 
     ``path`` is written as ``path.partial`` and renamed when the run closes; a
     failed run (``close(None)``) deletes it. ``spawn`` starts a local viewer,
@@ -236,7 +232,7 @@ class RerunRecorder:
     def write(self, state: SwarmState) -> None:
         if self._rec is None or self._closed:
             raise RecordingError("RerunRecorder.write called before open or after close")
-        self._events.extend((state.iteration, text, _event_level(text)) for text in state.events)
+        self._events.extend((state.iteration, str(event), _TEXT_LOG_LEVEL[event.level]) for event in state.events)
         self._append_series(state)
         if state.is_last or state.iteration % self.record_every == 0:
             self._append_swarm(state)
