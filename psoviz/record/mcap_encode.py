@@ -40,7 +40,6 @@ _OPTIMUM_RGBA = np.frombuffer(bytes([60, 200, 90, 255]), "<u4")[0]
 _START_RGBA = np.frombuffer(bytes([255, 255, 255, 255]), "<u4")[0]
 _GOAL_RGBA = np.frombuffer(bytes([255, 255, 255, 255]), "<u4")[0]
 _GBEST_LINE_RGBA = (1.0, 0.85, 0.1, 1.0)  # the global best's LINE_STRIP in the SceneUpdate
-_EVENT_LEVELS = {"stagnation": "WARNING", "interrupted": "WARNING"}  # event prefix -> Log level
 
 
 @functools.lru_cache(maxsize=4096)  # keys, lengths and iteration numbers repeat
@@ -249,9 +248,8 @@ class Encoders:
 
     def log(self, iteration: int, event: Event) -> bytes:
         Log = self.fg["Log"]
-        text = str(event)
-        level = next((lvl for prefix, lvl in _EVENT_LEVELS.items() if prefix in text.split(":")[0]), "INFO")
-        message = Log(level=getattr(Log, level), message=text, name="psoviz")
+        # Foxglove's Log levels are spelled as psoviz's (DEBUG, INFO, WARNING).
+        message = Log(level=getattr(Log, event.level.name), message=str(event), name="psoviz")
         self._time(message, iteration)
         return message.SerializeToString()
 
