@@ -65,7 +65,8 @@ class _Sphere:
 
     def __call__(self, positions: np.ndarray) -> CostTerms:
         zero = np.zeros(len(positions))
-        return CostTerms(length=(positions * positions).sum(axis=(1, 2)), collision=zero, bounds=zero)
+        return CostTerms(length=(positions * positions).sum(axis=(1, 2)), collision=zero, bounds=zero,
+                         collision_free=np.ones(len(zero), bool))
 
 
 def core_only(particles: int, iterations: int = 200) -> tuple[float, float]:

@@ -35,7 +35,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .cost import CostTerms, SwarmCost
+from .cost.base import CostTerms, SwarmCost
 from .events import Event, EventKind
 from .geometry import segment_lengths
 from .scenario import PSOSettings
@@ -81,6 +81,7 @@ class SwarmState:
     events: tuple[Event, ...] = ()  # what happened in this iteration
     subswarm: np.ndarray | None = None  # (n,) the island of each particle, all 0 once merged
     stop_reason: str | None = None  # set on the run's last state: "iteration limit" or "converged"
+    pbest_collision_free: np.ndarray | None = None  # (n,) bool: the cost's verdict on each personal best
 
     def __post_init__(self) -> None:
         for name in _ARRAYS:
@@ -106,8 +107,8 @@ class SwarmState:
 
     @property
     def gbest_collision_free(self) -> bool:
-        """cost = length + collision + bounds: equal exactly when both penalties are 0."""
-        return self.gbest_cost == self.gbest_length
+        """Whether the global best is collision-free, as its cost judged it."""
+        return bool(self.pbest_collision_free[self.gbest_index])
 
     @property
     def is_last(self) -> bool:
@@ -136,7 +137,10 @@ class SwarmState:
         }
 
 
-_ARRAYS = ("positions", "velocities", "costs", "pbest_positions", "pbest_costs", "pbest_lengths", "subswarm")
+_ARRAYS = (
+    "positions", "velocities", "costs", "pbest_positions", "pbest_costs", "pbest_lengths", "subswarm",
+    "pbest_collision_free",
+)
 
 
 def _extent(bounds: np.ndarray) -> np.ndarray:
@@ -233,6 +237,7 @@ def initialize(
     return SwarmState(
         iteration=0, positions=positions, velocities=velocities, costs=costs, terms=terms,
         pbest_positions=positions.copy(), pbest_costs=costs.copy(), pbest_lengths=terms.length.copy(),
+        pbest_collision_free=terms.collision_free.copy(),
         gbest_index=gbest,
         inertia=settings.inertia(0), rho=settings.rho * float(_extent(bounds).max()),
         successes=0, failures=0, stall=0, events=(Event(EventKind.INITIAL, f"initial gbest: particle {gbest}, cost {costs[gbest]:.6g}"),),
@@ -259,7 +264,7 @@ def step(
     positions, velocities = move(state, settings, omega, limits, rng, subswarms)
     terms = cost(positions)
     costs = terms.total
-    bests = personal_bests(state, positions, costs, terms.length)
+    bests = personal_bests(state, positions, terms, costs)
     successes, failures, events = _leader_record(state, bests)
     rho, rho_events = gcpso_radius(state.rho, successes, failures, settings)
     stall = 0 if state.gbest_cost - float(bests.costs[bests.leader]) > settings.epsilon else state.stall + 1
@@ -275,6 +280,7 @@ def step(
     return SwarmState(
         iteration=state.iteration + 1, positions=positions, velocities=velocities, costs=costs,
         terms=terms, pbest_positions=bests.positions, pbest_costs=bests.costs, pbest_lengths=bests.lengths,
+        pbest_collision_free=bests.collision_free,
         gbest_index=bests.leader, inertia=omega, rho=rho, successes=successes, failures=failures,
         stall=stall, events=tuple(events), subswarm=subswarm,
     )
@@ -350,13 +356,14 @@ class Bests(NamedTuple):
     positions: np.ndarray  # (n, K, 2)
     costs: np.ndarray  # (n,)
     lengths: np.ndarray  # (n,)
+    collision_free: np.ndarray  # (n,) bool
     leader: int  # tau
 
 
-def personal_bests(state: SwarmState, positions: np.ndarray, costs: np.ndarray, lengths: np.ndarray) -> Bests:
+def personal_bests(state: SwarmState, positions: np.ndarray, terms: CostTerms, costs: np.ndarray) -> Bests:
     """Eqs. (1)-(2): each particle keeps the better of its pbest and its new position; gbest the best pbest.
 
-    ``costs``, ``lengths``: the total cost and path length of ``positions``, ``(n,)``.
+    ``terms``: the cost terms of ``positions``; ``costs``: their total (computed once by the caller).
     """
     improved = costs < state.pbest_costs  # (1)
     pbest_costs = np.where(improved, costs, state.pbest_costs)
@@ -367,7 +374,8 @@ def personal_bests(state: SwarmState, positions: np.ndarray, costs: np.ndarray, 
     return Bests(
         positions=np.where(improved[:, None, None], positions, state.pbest_positions),
         costs=pbest_costs,
-        lengths=np.where(improved, lengths, state.pbest_lengths),
+        lengths=np.where(improved, terms.length, state.pbest_lengths),
+        collision_free=np.where(improved, terms.collision_free, state.pbest_collision_free),
         leader=leader,
     )
 
@@ -413,6 +421,7 @@ def merge_subswarms(bests: Bests, subswarm: np.ndarray, count: int, share: bool)
         positions=np.where(losers[:, None, None], bests.positions[tau], bests.positions),
         costs=np.where(losers, bests.costs[tau], bests.costs),
         lengths=np.where(losers, bests.lengths[tau], bests.lengths),
+        collision_free=np.where(losers, bests.collision_free[tau], bests.collision_free),
         leader=tau,
     )
     events.append(Event(EventKind.MERGE, f"merge: {int(losers.sum())} particles take the global best as their personal best"))

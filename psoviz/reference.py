@@ -17,6 +17,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from .geometry import CONTACT_TOLERANCE, interior_length, outside_length, seam_length
+from .grid import blocked_cells  # also re-exported here, where it was first
 from .scenario import Scenario
 
 __all__ = ["Optimum", "visibility_optimum", "grid_optimum", "blocked_cells", "optimum_for"]
@@ -78,23 +79,6 @@ def visibility_optimum(scenario: Scenario) -> Optimum:
     i, j = i[~seams], j[~seams]
     weights = np.linalg.norm(nodes[i] - nodes[j], axis=1)
     return _shortest(nodes, i, j, weights, "visibility graph")
-
-
-def blocked_cells(scenario: Scenario) -> np.ndarray:
-    """(H, W) bool: cells whose open interior meets an (inflated) obstacle, or off the free box."""
-    w, h = int(scenario.width), int(scenario.height)
-    xs, ys = np.arange(w), np.arange(h)
-    cells = np.stack(np.meshgrid(xs, ys, indexing="xy"), axis=-1).reshape(-1, 2).astype(float)
-    lo, hi = cells, cells + 1.0
-    rects = scenario.obstacle_bounds(inflated=True)
-    overlap = (
-        (np.minimum(hi[:, None, 0], rects[None, :, 2]) > np.maximum(lo[:, None, 0], rects[None, :, 0]))
-        & (np.minimum(hi[:, None, 1], rects[None, :, 3]) > np.maximum(lo[:, None, 1], rects[None, :, 1]))
-    ).any(axis=1) if len(rects) else np.zeros(len(cells), bool)
-    box = scenario.free_box()
-    centre = cells + 0.5
-    off_box = np.any((centre < box[:2]) | (centre > box[2:]), axis=1)
-    return (overlap | off_box).reshape(h, w)
 
 
 def grid_optimum(scenario: Scenario) -> Optimum:

@@ -11,11 +11,12 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import psoviz
-from psoviz.cells import CellPathCost
+from psoviz.cost.cells import CellPathCost
 from psoviz.cost import make_cost
 from psoviz.errors import ScenarioError
 from psoviz.geometry import CONTACT_TOLERANCE, path_collision_length, polyline_length
-from psoviz.reference import blocked_cells, grid_optimum
+from psoviz.grid import blocked_cells
+from psoviz.reference import grid_optimum
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 R2 = math.sqrt(2.0)

@@ -16,59 +16,16 @@ corner (an exact penalty alone leaves it on either side of the edge).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
-from typing import Protocol
-
 import numpy as np
 
-from .geometry import (
+from ..geometry import (
     CONTACT_TOLERANCE, border_frame, escape_depth, interior_length, outside_length, seam_length, seam_lines,
     segment_lengths,
 )
-from .scenario import Scenario
+from ..scenario import Scenario
+from .base import CostTerms
 
-__all__ = ["CostTerms", "SwarmCost", "PathCost", "make_cost"]
-
-
-@dataclass(frozen=True)
-class CostTerms:
-    """Per-particle cost terms, each ``(n,)``."""
-
-    length: np.ndarray
-    collision: np.ndarray
-    bounds: np.ndarray
-
-    @property
-    def total(self) -> np.ndarray:
-        return self.length + self.collision + self.bounds
-
-    @property
-    def collision_free(self) -> np.ndarray:
-        return (self.collision == 0) & (self.bounds == 0)
-
-    @classmethod
-    def names(cls) -> tuple[str, ...]:
-        return tuple(f.name for f in fields(cls))
-
-    def as_dict(self) -> dict[str, np.ndarray]:
-        return {name: getattr(self, name) for name in self.names()}
-
-
-class SwarmCost(Protocol):
-    """What the PSO core needs from a cost: paths to show and terms to minimize.
-
-    Costs may also offer ``encode(path, K)``, the waypoints that stand for a given
-    path (for ``init: expert``).
-    """
-
-    def paths(self, positions: np.ndarray) -> np.ndarray:
-        """The polylines ``(n, P, 2)`` that particles ``(n, K, 2)`` stand for."""
-
-    def route(self, position: np.ndarray) -> np.ndarray:
-        """The path ``(P, 2)`` the robot drives for one particle ``(K, 2)`` (cells mode: every cell)."""
-
-    def __call__(self, positions: np.ndarray) -> CostTerms:
-        """Cost terms of particles ``(n, K, 2)``."""
+__all__ = ["PathCost"]
 
 
 class PathCost:
@@ -138,16 +95,8 @@ class PathCost:
             length=lengths.sum(axis=-1),
             collision=self._violation(inside, inside + depth),
             bounds=self._violation(outside, outside),
+            collision_free=(inside <= CONTACT_TOLERANCE) & (outside <= CONTACT_TOLERANCE),
         )
 
     def _violation(self, length: np.ndarray, severity: np.ndarray) -> np.ndarray:
         return np.where(length > CONTACT_TOLERANCE, self.penalty * severity + self.infeasible_offset, 0.0)
-
-
-def make_cost(scenario: Scenario) -> SwarmCost:
-    """The cost for the scenario's mode."""
-    if scenario.pso.mode == "cells":
-        from .cells import CellPathCost
-
-        return CellPathCost(scenario)
-    return PathCost(scenario)

@@ -15,7 +15,7 @@ Here a particle is still ``K`` continuous waypoints ``(K, 2)``, so the PSO core
   octile distance ``sqrt(2) * min + (max - min)``;
 * a step is a violation if it enters a blocked cell, or if it is diagonal and
   one of its two side cells is blocked (it would cut that cell's corner), the
-  same rule as :func:`psoviz.reference.grid_optimum`.
+  same rule as :func:`psoviz.reference.grid_optimum` (both read :func:`psoviz.grid.blocked_cells`).
 
 The cost terms::
 
@@ -35,10 +35,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .cost import CostTerms
-from .errors import InputError
-from .reference import blocked_cells
-from .scenario import Scenario
+from ..errors import InputError
+from ..grid import blocked_cells
+from ..scenario import Scenario
+from .base import CostTerms
 
 __all__ = ["CellPathCost"]
 
@@ -106,7 +106,7 @@ class CellPathCost:
         collision = np.where(
             violations > 0, self.penalty * violations + self.infeasible_offset, 0.0
         )
-        return CostTerms(length=length, collision=collision, bounds=np.zeros_like(length))
+        return CostTerms(length=length, collision=collision, bounds=np.zeros_like(length), collision_free=violations == 0)
 
     def route(self, position: np.ndarray) -> np.ndarray:
         """Every cell midpoint one particle ``(K, 2)`` visits, start to goal: ``(P, 2)``.
