@@ -142,7 +142,7 @@ def run(
     """Plan a path for SCENARIO with PSO and record every iteration."""
     from .planner import plan
     from .reference import optimum_for
-    from .scenario import load_scenario
+    from .scenario_yaml import load_scenario
 
     if render_figures and no_rrd:
         raise click.UsageError("--render needs the Rerun recording (drop --no-rrd)")
@@ -199,7 +199,7 @@ def run(
 def validate(scenarios: tuple[Path, ...]) -> None:
     """Check scenario files without running them (every file is checked; exit 2 if any is bad)."""
     from .errors import ScenarioError
-    from .scenario import load_scenario
+    from .scenario_yaml import load_scenario
 
     failed = 0
     for path in scenarios:
@@ -235,7 +235,7 @@ def sweep(
 ) -> None:
     """Run SCENARIOS over population sizes and seeds, in parallel, and tabulate the results."""
     from . import sweep as sweeping
-    from .scenario import load_scenario
+    from .scenario_yaml import load_scenario
 
     sizes = sweeping.parse_int_list(particles, "--particles")
     seed_list = sweeping.parse_seeds(seeds)

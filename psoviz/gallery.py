@@ -181,7 +181,7 @@ def build_gallery(
     from . import render as rendering
     from .planner import plan
     from .record.rerun_sink import RerunRecorder
-    from .scenario import load_scenario
+    from .scenario_yaml import load_scenario
 
     began = time.perf_counter()
     say = log or (lambda line: None)

@@ -94,7 +94,7 @@ def record_mcap(
 
 def golden_scenario(name: str, scenarios_dir: str | os.PathLike[str] = SCENARIO_DIR, **pso_changes: Any) -> Any:
     """The scenario a golden records: ``scenarios/<name>.yaml`` at :data:`GOLDEN_PSO`, then ``pso_changes``."""
-    from .scenario import load_scenario
+    from .scenario_yaml import load_scenario
 
     path = Path(scenarios_dir) / f"{name}.yaml"
     if not path.exists():
