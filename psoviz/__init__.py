@@ -24,6 +24,7 @@ _EXPORTS = {
     "RecordingError": "errors", "RenderError": "errors", "ScenarioError": "errors",
     "Observer": "planner", "Result": "planner", "RunInfo": "planner", "plan": "planner",
     "SwarmState": "pso",
+    "RecordingOptions": "run", "RunOutcome": "run", "run_scenario": "run",
     "Optimum": "reference", "grid_optimum": "reference", "optimum_for": "reference",
     "visibility_optimum": "reference",
     "Obstacle": "scenario", "PSOSettings": "scenario", "Scenario": "scenario",
@@ -51,5 +52,6 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerl
     from .planner import Observer, Result, RunInfo, plan
     from .pso import SwarmState
     from .reference import Optimum, grid_optimum, optimum_for, visibility_optimum
+    from .run import RecordingOptions, RunOutcome, run_scenario
     from .scenario import Obstacle, PSOSettings, Scenario
     from .scenario_yaml import load_scenario, parse_scenario

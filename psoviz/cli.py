@@ -9,11 +9,9 @@ from __future__ import annotations
 
 import json
 import math
-import signal
 import sys
-from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import click
 
@@ -47,35 +45,16 @@ def main() -> None:
     """psoviz: plan paths with PSO, record every iteration, inspect and diff runs."""
 
 
-@contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
-    """SIGTERM ends a run like Ctrl-C does: recordings are closed and marked incomplete."""
-
-    def handler(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt
-
-    try:
-        previous = signal.signal(signal.SIGTERM, handler)
-    except ValueError:  # not the main thread (e.g. some test runners)
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
 class _Progress:
     """A progress bar on stderr, for terminals only."""
 
-    def __init__(self, total: int):
-        self.total = total
+    def __init__(self) -> None:
         self.bar: Any = None
         self.done = 0
 
     def open(self, run: Any) -> None:
         self.bar = click.progressbar(
-            length=self.total, label=run.scenario.name, file=sys.stderr, show_pos=True,
+            length=run.scenario.pso.iterations, label=run.scenario.name, file=sys.stderr, show_pos=True,
             item_show_func=lambda cost: f"gbest {cost:.4f}" if cost is not None else "",
         )
         self.bar.__enter__()
@@ -140,58 +119,44 @@ def run(
     record_every: int, render_figures: bool, as_json: bool, quiet: bool,
 ) -> None:
     """Plan a path for SCENARIO with PSO and record every iteration."""
-    from .planner import plan
-    from .reference import optimum_for
-    from .scenario_yaml import load_scenario
+    from .errors import UnreachableGoalError
+    from .run import InterruptedBeforeFirstIteration, RecordingOptions, run_scenario
 
     if render_figures and no_rrd:
         raise click.UsageError("--render needs the Rerun recording (drop --no-rrd)")
-
-    problem = load_scenario(scenario).with_pso(
-        seed=seed, particles=particles, iterations=iterations, waypoints=waypoints, mode=mode
-    )
-    optimum = optimum_for(problem)
-    if not optimum.reachable:
-        message = f"{scenario.name}: the goal cannot be reached: no collision-free path exists ({optimum.method})"
+    recording = RecordingOptions(out_dir=out_dir, rrd=not no_rrd, mcap=not no_mcap, spawn=spawn, connect=connect,
+                                 record_every=record_every)
+    overrides = dict(seed=seed, particles=particles, iterations=iterations, waypoints=waypoints, mode=mode)
+    progress = [_Progress()] if not quiet and not as_json and sys.stderr.isatty() else []
+    try:
+        outcome = run_scenario(scenario, overrides=overrides, recording=recording, render_figures=render_figures,
+                               observers=progress, interrupt_on_sigterm=True)
+    except UnreachableGoalError as exc:
         if as_json:
-            click.echo(json.dumps({"scenario": problem.name, "error": message, "collision_free": False}))
-        raise NoPathError(message)
+            click.echo(json.dumps({"scenario": exc.scenario, "error": str(exc), "collision_free": False}))
+        raise
+    except InterruptedBeforeFirstIteration:
+        click.echo("psoviz: interrupted before the first iteration; no recording written", err=True)
+        sys.exit(EXIT_INTERRUPTED)
+    _report_run(outcome, as_json, quiet)
 
-    from .record import build_recorders
 
-    recorders = build_recorders(
-        out_dir, problem.name, rrd=not no_rrd, mcap=not no_mcap, spawn=spawn, connect=connect,
-        record_every=record_every,
-    )
-    observers: list[Any] = list(recorders)
-    if not quiet and not as_json and sys.stderr.isatty():
-        observers.append(_Progress(problem.pso.iterations))
-    with _sigterm_as_interrupt():
-        try:
-            result = plan(problem, observers=observers, optimum=optimum)
-        except KeyboardInterrupt:  # before the first iteration: nothing was recorded
-            click.echo("psoviz: interrupted before the first iteration; no recording written", err=True)
-            sys.exit(EXIT_INTERRUPTED)
-    files = [r.path for r in recorders if getattr(r, "path", None) is not None]
-    figures: list[Path] = []
-    if render_figures and not result.interrupted:
-        rrd = next(f for f in files if f.suffix == ".rrd")  # --render with --no-rrd was refused above
-        from .render import render
-
-        figures = render(rrd, out_dir / f"{problem.name}-figures")
+def _report_run(outcome: Any, as_json: bool, quiet: bool) -> None:
+    """Print a run's outcome (summary or JSON) and exit with its code."""
+    result = outcome.result
     if as_json:
         data = result.to_dict()
-        data["recordings"] = [str(f) for f in files]
-        data["figures"] = [str(f) for f in figures]
+        data["recordings"] = [str(f) for f in outcome.recordings]
+        data["figures"] = [str(f) for f in outcome.figures]
         click.echo(json.dumps(data))
     elif not quiet:
-        click.echo(_summary(result, files + figures))
+        click.echo(_summary(result, outcome.recordings + outcome.figures))
     if result.interrupted:
         if not as_json and quiet:
             click.echo(f"psoviz: interrupted at iteration {result.iterations}", err=True)
         sys.exit(EXIT_INTERRUPTED)
     if not result.collision_free:
-        raise NoPathError(f"{problem.name}: PSO found no collision-free path")
+        raise NoPathError(f"{result.scenario.name}: PSO found no collision-free path")
 
 
 @main.command()

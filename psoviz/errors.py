@@ -38,6 +38,14 @@ class NoPathError(PsovizError):
     exit_code = 3
 
 
+class UnreachableGoalError(NoPathError):
+    """No collision-free path exists at all (the exact optimum says so); ``scenario`` is the problem's name."""
+
+    def __init__(self, message: str, scenario: str):
+        super().__init__(message)
+        self.scenario = scenario
+
+
 class RenderError(PsovizError, RuntimeError):
     """The headless viewer cannot run or cannot take a picture."""
 

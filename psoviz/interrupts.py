@@ -14,7 +14,7 @@ import signal
 import threading
 from typing import Any, Iterator
 
-__all__ = ["HeldInterrupts", "signals_deferred"]
+__all__ = ["HeldInterrupts", "sigterm_as_interrupt", "signals_deferred"]
 
 _HELD_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
@@ -97,3 +97,21 @@ class HeldInterrupts:
         elif previous == signal.SIG_DFL:  # what the signal would have done without us
             signal.signal(signum, signal.SIG_DFL)
             signal.raise_signal(signum)
+
+
+@contextlib.contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM ends the block like Ctrl-C does (KeyboardInterrupt): recordings are closed and marked incomplete."""
+
+    def handler(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    try:
+        previous = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread (e.g. some test runners)
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)

@@ -21,7 +21,7 @@ from .errors import PsovizError, RecordingError
 from .interrupts import HeldInterrupts
 from .geometry import CONTACT_TOLERANCE, path_clearance, path_collision_length, path_smoothness, polyline_length
 from .reference import Optimum, optimum_for
-from .scenario import Scenario
+from .scenario import PSOSettings, Scenario
 
 __all__ = ["Observer", "RunInfo", "Result", "plan", "versions"]
 
@@ -170,11 +170,7 @@ def plan(
     info = RunInfo(scenario=scenario, seed=settings.seed, optimum=optimum, cost=cost, versions=versions())
 
     began = time.perf_counter()
-    held = HeldInterrupts()  # Ctrl-C waits until every observer has the whole iteration
     opened: list[Observer] = []
-    state: pso.SwarmState | None = None
-    first_feasible: int | None = None
-    reason: str | None = None
     try:
         for sink in sinks:
             _call(sink, "open", info)
@@ -183,8 +179,41 @@ def plan(
         if settings.init == "expert" and optimum.reachable:
             seeds = cost.encode(optimum.path, settings.waypoints)[None]
         state = pso.initialize(settings, cost, bounds, scenario.start, scenario.goal, rng, seeds)
-        limits = pso.SwarmLimits.of(settings, bounds, state.positions.shape)
-        held.install()
+        state, reason, first_feasible = _iterate(state, settings, cost, bounds, rng, sinks)
+    except BaseException:
+        for sink in opened:
+            _close_quietly(sink, None)
+        raise
+    result = _judge(scenario, cost, optimum, state, reason, time.perf_counter() - began, first_feasible)
+    errors = []
+    for sink in opened:
+        try:
+            sink.close(result)
+        except Exception as exc:  # noqa: BLE001 - every sink gets closed, the first error is reported
+            errors.append(_describe(sink, "close", exc))
+    if errors:
+        raise RecordingError(errors[0])
+    return result
+
+
+def _iterate(
+    state: pso.SwarmState,
+    settings: PSOSettings,
+    cost: SwarmCost,
+    bounds: np.ndarray,
+    rng: np.random.Generator,
+    sinks: list[Observer],
+) -> tuple[pso.SwarmState, str, int | None]:
+    """Step from the initial state until a stop criterion or Ctrl-C, handing every state to the sinks.
+
+    Returns the last state, why the run stopped ("interrupted" for Ctrl-C) and the first
+    iteration whose global best was collision-free.
+    """
+    limits = pso.SwarmLimits.of(settings, bounds, state.positions.shape)  # once per run
+    held = HeldInterrupts()  # Ctrl-C waits until every observer has the whole iteration
+    first_feasible: int | None = None
+    held.install()
+    try:
         while True:
             if first_feasible is None and state.gbest_collision_free:
                 first_feasible = state.iteration
@@ -198,30 +227,12 @@ def plan(
             finally:
                 held.release()  # a held Ctrl-C raises KeyboardInterrupt here, between iterations
             if reason is not None:
-                break
+                return state, reason, first_feasible
             state = pso.step(state, settings, cost, bounds, rng, limits)
     except KeyboardInterrupt:
-        reason = "interrupted"
-    except BaseException:
+        return state, "interrupted", first_feasible
+    finally:
         held.uninstall()
-        for sink in opened:
-            _close_quietly(sink, None)
-        raise
-    held.uninstall()
-    if state is None:
-        for sink in opened:
-            _close_quietly(sink, None)
-        raise KeyboardInterrupt
-    result = _judge(scenario, cost, optimum, state, reason or "interrupted", time.perf_counter() - began, first_feasible)
-    errors = []
-    for sink in opened:
-        try:
-            sink.close(result)
-        except Exception as exc:  # noqa: BLE001 - every sink gets closed, the first error is reported
-            errors.append(_describe(sink, "close", exc))
-    if errors:
-        raise RecordingError(errors[0])
-    return result
 
 
 def _describe(sink: Observer, stage: str, exc: BaseException) -> str:

@@ -1,0 +1,98 @@
+"""``run_scenario()``: the ``psoviz run`` workflow as one call: load, check, record, plan, render.
+
+Example::
+
+    outcome = run_scenario("scenarios/three_obstacles.yaml", overrides={"seed": 1},
+                           recording=RecordingOptions(out_dir=Path("recordings"), rrd=True, mcap=False))
+    print(outcome.result.path_length, outcome.recordings)
+"""
+
+from __future__ import annotations
+
+import contextlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable, Mapping
+
+from .errors import InputError, UnreachableGoalError
+from .interrupts import sigterm_as_interrupt
+from .planner import Observer, Result, plan
+from .pso import SwarmState
+from .reference import optimum_for
+from .scenario import Scenario
+from .scenario_yaml import load_scenario
+
+__all__ = ["InterruptedBeforeFirstIteration", "RecordingOptions", "RunOutcome", "run_scenario"]
+
+
+class InterruptedBeforeFirstIteration(KeyboardInterrupt):
+    """Ctrl-C (or SIGTERM) arrived before the first iteration: nothing was recorded."""
+
+
+@dataclass(frozen=True)
+class RecordingOptions:
+    """Where and how a run is recorded (see :func:`psoviz.record.build_recorders`)."""
+
+    out_dir: Path = Path("recordings")
+    rrd: bool = True  # <out_dir>/<name>.rrd
+    mcap: bool = True  # <out_dir>/<name>.mcap
+    spawn: bool = False  # stream to a local viewer it starts
+    connect: str | None = None  # stream to a running viewer's gRPC URL
+    record_every: int = 1  # the swarm at every Nth iteration (first and last always)
+
+
+@dataclass(frozen=True)
+class RunOutcome:
+    """A run's result and the files it wrote."""
+
+    result: Result
+    recordings: list[Path] = field(default_factory=list)
+    figures: list[Path] = field(default_factory=list)
+
+
+def run_scenario(
+    scenario: str | Path | Scenario,
+    *,
+    overrides: Mapping[str, Any] | None = None,
+    recording: RecordingOptions = RecordingOptions(),
+    render_figures: bool = False,
+    observers: Iterable[Observer | Callable[[SwarmState], Any]] = (),
+    interrupt_on_sigterm: bool = False,
+) -> RunOutcome:
+    """Plan ``scenario`` (a file or a Scenario) with PSO, record it, and render figures if asked.
+
+    ``overrides``: PSO settings to replace (None values are ignored). ``observers`` follow
+    the recorders. Raises :class:`~psoviz.errors.UnreachableGoalError` before recording
+    when no collision-free path exists, and :class:`InterruptedBeforeFirstIteration` when
+    interrupted before the first iteration; a later interruption ends the run early
+    (``result.interrupted``). ``interrupt_on_sigterm``: SIGTERM interrupts the run like Ctrl-C.
+    """
+    if render_figures and not recording.rrd:
+        raise InputError("render_figures needs the Rerun recording (rrd=True)")
+    problem = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    problem = problem.with_pso(**dict(overrides or {}))
+    optimum = optimum_for(problem)
+    if not optimum.reachable:
+        where = Path(scenario).name if not isinstance(scenario, Scenario) else problem.name
+        raise UnreachableGoalError(
+            f"{where}: the goal cannot be reached: no collision-free path exists ({optimum.method})", problem.name)
+
+    from .record import build_recorders  # the recording formats' SDKs load only for a run that records
+
+    recorders = build_recorders(
+        recording.out_dir, problem.name, rrd=recording.rrd, mcap=recording.mcap, spawn=recording.spawn,
+        connect=recording.connect, record_every=recording.record_every,
+    )
+    with sigterm_as_interrupt() if interrupt_on_sigterm else contextlib.nullcontext():
+        try:
+            result = plan(problem, observers=[*recorders, *observers], optimum=optimum)
+        except KeyboardInterrupt:  # before the first iteration: nothing was recorded
+            raise InterruptedBeforeFirstIteration from None
+    files = [r.path for r in recorders if getattr(r, "path", None) is not None]
+    figures: list[Path] = []
+    if render_figures and not result.interrupted:
+        from .render import render
+
+        rrd = next(f for f in files if f.suffix == ".rrd")  # render_figures without rrd was refused above
+        figures = render(rrd, recording.out_dir / f"{problem.name}-figures")
+    return RunOutcome(result=result, recordings=files, figures=figures)
