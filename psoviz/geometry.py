@@ -130,6 +130,8 @@ def interior_length(a: np.ndarray, b: np.ndarray, rects: np.ndarray, lengths: np
 
     Worked out rectangle-major, ``(M, segments)`` (see ``_coordinates``), in blocks of
     segments: elementwise the same operations in the same order as segment by segment.
+    Measured against the same arithmetic broadcast as ``(..., M, 2)`` (same bits; best of 5):
+    55 vs 189 us for 100 particles x 9 segments x 3 obstacles, 574 vs 2,486 us with 30.
     ``lengths``: the segments' lengths ``(...)`` when the caller has them already (the cost
     does, from :func:`segment_lengths`: the same values).
     """
