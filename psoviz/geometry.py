@@ -230,13 +230,21 @@ def border_frame(box: np.ndarray) -> np.ndarray:
 
 
 def seam_lines(rects: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The lines a seam can lie on: ``(x values, y values)`` that are one rectangle's low edge and another's high.
+    """The lines a seam can lie on: ``(x values, y values)``.
 
-    A piece of a seam lies in no open interior, so both rectangles covering it from either
-    side have an edge on its line. Without such a line (the usual layout) there is no seam.
+    A piece of a seam lies in no open interior, so the rectangles covering it from either side
+    both have an edge on its line: one's low edge is the other's high edge there, and the two
+    overlap along the line. Without such a pair (the usual layout) there is no seam.
     """
     rects = _inexact(rects).reshape(-1, 4)
-    return np.intersect1d(rects[:, 0], rects[:, 2]), np.intersect1d(rects[:, 1], rects[:, 3])
+    lines = []
+    for across in (0, 1):
+        along = 1 - across
+        meet = rects[:, None, across + 2] == rects[None, :, across]  # [i, j]: i's high edge is j's low
+        overlap = (np.maximum(rects[:, None, along], rects[None, :, along])
+                   < np.minimum(rects[:, None, along + 2], rects[None, :, along + 2]))
+        lines.append(np.unique(rects[:, across + 2][(meet & overlap).any(axis=1)]))
+    return lines[0], lines[1]
 
 
 def seam_length(a: np.ndarray, b: np.ndarray, rects: np.ndarray, box: np.ndarray | None = None) -> np.ndarray:

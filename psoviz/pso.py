@@ -19,8 +19,10 @@ refines the winning path. The global best is always the best of all particles.
 Usage::
 
     state = initialize(settings, cost, bounds, start, goal, rng)
-    while stop_reason(state, settings) is None:
-        state = step(state, settings, cost, bounds, rng)
+    limits = SwarmLimits.of(settings, bounds, state.positions.shape)  # once per run
+    while (reason := stop_reason(state, settings)) is None:
+        state = step(state, settings, cost, bounds, rng, limits)
+    state = mark_stopped(state, reason)  # its stop_reason set, the event "stop: <reason>" added
 
 The core knows nothing of files or viewers; each state is an immutable
 snapshot an observer can keep.
@@ -240,7 +242,8 @@ def initialize(
         pbest_collision_free=terms.collision_free.copy(),
         gbest_index=gbest,
         inertia=settings.inertia(0), rho=settings.rho * float(_extent(bounds).max()),
-        successes=0, failures=0, stall=0, events=(Event(EventKind.INITIAL, f"initial gbest: particle {gbest}, cost {costs[gbest]:.6g}"),),
+        successes=0, failures=0, stall=0,
+        events=(Event(EventKind.INITIAL, f"initial gbest: particle {gbest}, cost {costs[gbest]:.6g}"),),
         subswarm=np.arange(settings.particles) % _subswarms(settings),
     )
 
