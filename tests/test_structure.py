@@ -132,3 +132,8 @@ def test_every_pso_setting_is_a_yaml_key_with_its_default_and_parser() -> None:
     assert all("parse" in f.metadata for f in dataclasses.fields(PSOSettings))
     data = {"name": "k", "grid": 10, "start": [0.5, 0.5], "goal": [9.5, 9.5], "pso": {}}
     assert parse_scenario(data).pso == PSOSettings()
+
+
+def test_the_submodules_are_attributes_of_the_package_as_before() -> None:
+    code = "import psoviz; assert psoviz.planner.versions()['psoviz'] and psoviz.cost.make_cost and psoviz.pso.step"
+    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, timeout=60)
