@@ -86,10 +86,13 @@ class SwarmState:
     pbest_collision_free: np.ndarray | None = None  # (n,) bool: the cost's verdict on each personal best
 
     def __post_init__(self) -> None:
+        # Through __dict__, as object.__setattr__ would, at a third of its cost per array (the
+        # freezing measured 5 us of a 100-particle step that way, ~2 us this way).
+        fields = self.__dict__
         for name in _ARRAYS:
-            value = getattr(self, name)
-            if value is not None:
-                object.__setattr__(self, name, _frozen(value))
+            value = fields[name]
+            if value is not None and (not isinstance(value, np.ndarray) or value.flags.writeable):
+                fields[name] = _frozen(value)
 
     @property
     def particles(self) -> int:
