@@ -17,7 +17,7 @@ from psoviz.scenario_yaml import parse_scenario
 
 PACKAGE = Path(psoviz.__file__).resolve().parent
 # The core's modules (the recording formats and rendering are checked by their own owners).
-CORE = ["__init__.py", "cli.py", "events.py", "geometry.py", "grid.py", "planner.py", "pso.py", "reference.py",
+CORE = ["__init__.py", "cli.py", "errors.py", "events.py", "interrupts.py", "geometry.py", "grid.py", "planner.py", "pso.py", "reference.py",
         "run.py", "scenario.py", "scenario_yaml.py", "cost/__init__.py", "cost/base.py", "cost/cells.py",
         "cost/continuous.py"]
 
