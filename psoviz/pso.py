@@ -195,7 +195,9 @@ def _leaders(pbest_costs: np.ndarray, count: int) -> np.ndarray:
     return pbest_costs.reshape(rows, count).argmin(axis=0) * count + np.arange(count)
 
 
-def _random_paths(settings: PSOSettings, start: np.ndarray, goal: np.ndarray, bounds: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+def _random_paths(
+    settings: PSOSettings, start: np.ndarray, goal: np.ndarray, bounds: np.ndarray, rng: np.random.Generator
+) -> np.ndarray:
     """Waypoints spread along start -> via points -> goal, via points uniform in the world.
 
     No planner is involved: each particle is a random detour, one or two via
@@ -302,15 +304,16 @@ def move(
 
     The world is a hard wall: a waypoint stops at the border and loses that velocity component.
     """
-    r1, r2, r3 = _uniforms(state.positions.shape, settings.gcpso, rng)
-    velocities = velocity(state, settings, omega, r1, r2, subswarms)
+    x, v, pbest, tau = state.positions, state.velocities, state.pbest_positions, state.gbest_index
+    r1, r2, r3 = _uniforms(x.shape, settings.gcpso, rng)
+    velocities = velocity(v, x, pbest, _social(state, subswarms), r1, r2, omega, settings.c1, settings.c2)
     if settings.gcpso:
-        velocities[state.gbest_index] = perturbed_velocity(state, omega, r3)
+        velocities[tau] = perturbed_velocity(v[tau], x[tau], pbest[tau], r3, omega, state.rho)
     # np.maximum/np.minimum rather than np.clip: the same values, measured 1.1 vs 3.4 us at
     # 100 particles (full-size limits, best of 5 x 5,000).
     np.maximum(velocities, limits.velocity_low, out=velocities)
     np.minimum(velocities, limits.velocity_high, out=velocities)
-    moved = state.positions + velocities  # (4)
+    moved = x + velocities  # (4)
     positions = np.maximum(moved, limits.lower)
     np.minimum(positions, limits.upper, out=positions)
     np.putmask(velocities, positions != moved, 0.0)
@@ -330,15 +333,15 @@ def _uniforms(shape: tuple[int, ...], gcpso: bool, rng: np.random.Generator) -> 
 
 
 def velocity(
-    state: SwarmState, settings: PSOSettings, omega: float, r1: np.ndarray, r2: np.ndarray, subswarms: int = 1
+    v: np.ndarray, x: np.ndarray, pbest: np.ndarray, social: np.ndarray, r1: np.ndarray, r2: np.ndarray,
+    omega: float, c1: float, c2: float,
 ) -> np.ndarray:
     """Eq. (3): ``omega v + c1 r1 (pbest - x) + c2 r2 (social - x)``, a fresh ``(n, K, 2)`` array.
 
-    The social best is the best personal best of the particle's own sub-swarm; with one
-    sub-swarm that is gbest, eq. (2).
+    ``social``: the best personal best of each particle's own sub-swarm (see :func:`_social`);
+    with one sub-swarm that is gbest, eq. (2).
     """
-    x, pbest = state.positions, state.pbest_positions
-    return omega * state.velocities + (settings.c1 * r1) * (pbest - x) + (settings.c2 * r2) * (_social(state, subswarms) - x)
+    return omega * v + (c1 * r1) * (pbest - x) + (c2 * r2) * (social - x)
 
 
 def _social(state: SwarmState, count: int) -> np.ndarray:
@@ -349,11 +352,14 @@ def _social(state: SwarmState, count: int) -> np.ndarray:
     return state.pbest_positions.take(_leaders(state.pbest_costs, count)[state.subswarm], axis=0)
 
 
-def perturbed_velocity(state: SwarmState, omega: float, r3: np.ndarray) -> np.ndarray:
-    """Eq. (5), GCPSO: the gbest particle tau's velocity ``gbest - x_tau + omega v_tau + rho (1 - 2 r3)``."""
-    tau = state.gbest_index
-    gap = state.pbest_positions[tau] - state.positions[tau]
-    return gap + omega * state.velocities[tau] + state.rho * (1.0 - 2.0 * r3)
+def perturbed_velocity(
+    v_tau: np.ndarray, x_tau: np.ndarray, gbest: np.ndarray, r3: np.ndarray, omega: float, rho: float
+) -> np.ndarray:
+    """Eq. (5), GCPSO: the gbest particle tau's velocity ``-x_tau + gbest + omega v_tau + rho (1 - 2 r3)``, ``(K, 2)``.
+
+    So that tau moves to ``gbest + omega v_tau + rho (1 - 2 r3)``: a random search of radius rho around gbest.
+    """
+    return (gbest - x_tau) + omega * v_tau + rho * (1.0 - 2.0 * r3)
 
 
 class Bests(NamedTuple):
@@ -392,7 +398,8 @@ def _leader_record(state: SwarmState, bests: Bests) -> tuple[int, int, list[Even
     old_best, new_best = state.gbest_cost, float(bests.costs[leader])
     if leader != tau:
         # GCPSO restarts its counters whenever another particle takes the lead.
-        return 0, 0, [Event(EventKind.IMPROVED, f"gbest improved: particle {leader} leads, cost {old_best:.6g} -> {new_best:.6g}")]
+        text = f"gbest improved: particle {leader} leads, cost {old_best:.6g} -> {new_best:.6g}"
+        return 0, 0, [Event(EventKind.IMPROVED, text)]
     if new_best < old_best:
         text = f"gbest improved: particle {tau}, cost {old_best:.6g} -> {new_best:.6g}"
         return state.successes + 1, 0, [Event(EventKind.IMPROVED, text)]
@@ -405,7 +412,8 @@ def gcpso_radius(rho: float, successes: int, failures: int, settings: PSOSetting
         return rho, []
     if successes > settings.success_threshold:
         rho *= 2.0
-        return rho, [Event(EventKind.RHO_DOUBLED, f"perturbation succeeded {successes} times: rho doubled to {rho:.3g}")]
+        text = f"perturbation succeeded {successes} times: rho doubled to {rho:.3g}"
+        return rho, [Event(EventKind.RHO_DOUBLED, text)]
     if failures > settings.failure_threshold:
         rho *= 0.5
         return rho, [Event(EventKind.RHO_HALVED, f"perturbation failed {failures} times: rho halved to {rho:.3g}")]
@@ -430,7 +438,8 @@ def merge_subswarms(bests: Bests, subswarm: np.ndarray, count: int, share: bool)
         collision_free=np.where(losers, bests.collision_free[tau], bests.collision_free),
         leader=tau,
     )
-    events.append(Event(EventKind.MERGE, f"merge: {int(losers.sum())} particles take the global best as their personal best"))
+    text = f"merge: {int(losers.sum())} particles take the global best as their personal best"
+    events.append(Event(EventKind.MERGE, text))
     return shared, events
 
 
