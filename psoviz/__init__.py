@@ -7,41 +7,29 @@ Example::
     result = psoviz.plan(scenario, seed=0)
     print(result.path_length, result.optimal_length, result.gap_percent)
 
-The names below load on first use, so that ``import psoviz`` (and the ``psoviz``
-program's ``--help`` and ``--version``) stays quick and a submodule such as
-:mod:`psoviz.pso` pulls in only what it needs.
+The names below are imported on first use (module ``__getattr__``), so that importing one
+module, e.g. the numpy-only core ``psoviz.pso``, loads neither YAML nor scipy.
 """
 
 from __future__ import annotations
 
-from importlib import import_module
+import importlib
+import importlib.util
 from typing import TYPE_CHECKING, Any
 
 from ._version import __version__
 
 # public name -> the module that defines it
 _EXPORTS = {
-    "InputError": "errors",
-    "NoAdapterError": "errors",
-    "NoPathError": "errors",
-    "PsovizError": "errors",
-    "RecordingError": "errors",
-    "RenderError": "errors",
-    "ScenarioError": "errors",
-    "Observer": "planner",
-    "Result": "planner",
-    "RunInfo": "planner",
-    "plan": "planner",
+    "InputError": "errors", "NoAdapterError": "errors", "NoPathError": "errors", "PsovizError": "errors",
+    "RecordingError": "errors", "RenderError": "errors", "ScenarioError": "errors",
+    "Observer": "planner", "Result": "planner", "RunInfo": "planner", "plan": "planner",
     "SwarmState": "pso",
-    "Optimum": "reference",
-    "grid_optimum": "reference",
-    "optimum_for": "reference",
+    "RecordingOptions": "run", "RunOutcome": "run", "run_scenario": "run",
+    "Optimum": "reference", "grid_optimum": "reference", "optimum_for": "reference",
     "visibility_optimum": "reference",
-    "Obstacle": "scenario",
-    "PSOSettings": "scenario",
-    "Scenario": "scenario",
-    "load_scenario": "scenario",
-    "parse_scenario": "scenario",
+    "Obstacle": "scenario", "PSOSettings": "scenario", "Scenario": "scenario",
+    "load_scenario": "scenario_yaml", "parse_scenario": "scenario_yaml",
 }
 
 __all__ = ["__version__", *sorted(_EXPORTS)]
@@ -50,9 +38,12 @@ __all__ = ["__version__", *sorted(_EXPORTS)]
 def __getattr__(name: str) -> Any:
     module = _EXPORTS.get(name)
     if module is None:
+        # A submodule, as `import psoviz` used to load them all (e.g. psoviz.planner.versions()).
+        if not name.startswith("_") and importlib.util.find_spec(f"{__name__}.{name}") is not None:
+            return importlib.import_module(f".{name}", __name__)
         raise AttributeError(f"module 'psoviz' has no attribute {name!r}")
-    value = getattr(import_module(f".{module}", __name__), name)
-    globals()[name] = value  # later look-ups skip this function
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value  # once: later lookups do not come here
     return value
 
 
@@ -60,9 +51,11 @@ def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_EXPORTS))
 
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerly
     from .errors import InputError, NoAdapterError, NoPathError, PsovizError, RecordingError, RenderError, ScenarioError
     from .planner import Observer, Result, RunInfo, plan
     from .pso import SwarmState
     from .reference import Optimum, grid_optimum, optimum_for, visibility_optimum
-    from .scenario import Obstacle, PSOSettings, Scenario, load_scenario, parse_scenario
+    from .run import RecordingOptions, RunOutcome, run_scenario
+    from .scenario import Obstacle, PSOSettings, Scenario
+    from .scenario_yaml import load_scenario, parse_scenario

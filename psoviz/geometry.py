@@ -21,6 +21,7 @@ __all__ = [
     "outside_length",
     "escape_depth",
     "seam_length",
+    "border_frame",
     "path_collision_length",
     "segment_lengths",
     "polyline_length",
@@ -129,6 +130,8 @@ def interior_length(a: np.ndarray, b: np.ndarray, rects: np.ndarray, lengths: np
 
     Worked out rectangle-major, ``(M, segments)`` (see ``_coordinates``), in blocks of
     segments: elementwise the same operations in the same order as segment by segment.
+    Measured against the same arithmetic broadcast as ``(..., M, 2)`` (same bits; best of 5):
+    55 vs 189 us for 100 particles x 9 segments x 3 obstacles, 574 vs 2,486 us with 30.
     ``lengths``: the segments' lengths ``(...)`` when the caller has them already (the cost
     does, from :func:`segment_lengths`: the same values).
     """
@@ -208,39 +211,93 @@ def outside_length(a: np.ndarray, b: np.ndarray, box: np.ndarray) -> np.ndarray:
     return np.maximum(length * (1.0 - inside), 0.0)
 
 
-def seam_length(a: np.ndarray, b: np.ndarray, rects: np.ndarray) -> np.ndarray:
+def border_frame(box: np.ndarray) -> np.ndarray:
+    """The outside of the closed box ``(4,)`` as four overlapping rectangles ``(4, 4)``.
+
+    The outside of the world is one more obstacle for the seam rule: an obstacle flush with the
+    border leaves a zero-width seam between them that a path must not run along. The pieces
+    overlap at the corners so that they leave no seams among themselves; any thickness would
+    do (only their inner edges meet the world), the box's extent keeps them in scale.
+    """
+    x0, y0, x1, y1 = (float(v) for v in box)
+    t = max(x1 - x0, y1 - y0, 1.0)
+    return np.array([
+        [x0 - t, y0 - t, x0, y1 + t],  # left
+        [x1, y0 - t, x1 + t, y1 + t],  # right
+        [x0 - t, y0 - t, x1 + t, y0],  # bottom
+        [x0 - t, y1, x1 + t, y1 + t],  # top
+    ])
+
+
+def seam_lines(rects: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The lines a seam can lie on: ``(x values, y values)``.
+
+    A piece of a seam lies in no open interior, so the rectangles covering it from either side
+    both have an edge on its line: one's low edge is the other's high edge there, and the two
+    overlap along the line. Without such a pair (the usual layout) there is no seam.
+    """
+    rects = _inexact(rects).reshape(-1, 4)
+    lines = []
+    for across in (0, 1):
+        along = 1 - across
+        meet = rects[:, None, across + 2] == rects[None, :, across]  # [i, j]: i's high edge is j's low
+        overlap = (np.maximum(rects[:, None, along], rects[None, :, along])
+                   < np.minimum(rects[:, None, along + 2], rects[None, :, along + 2]))
+        lines.append(np.unique(rects[:, across + 2][(meet & overlap).any(axis=1)]))
+    return lines[0], lines[1]
+
+
+def seam_length(a: np.ndarray, b: np.ndarray, rects: np.ndarray, box: np.ndarray | None = None) -> np.ndarray:
     """Length of axis-parallel segments running along a seam between rectangles.
 
     A segment on the shared edge of two touching obstacles is inside neither
     open interior but inside their union, e.g. along ``y = 1`` between cells
-    ``[4,5]x[0,1]`` and ``[4,5]x[1,2]``. Exact for any layout: the segment is
-    split at every rectangle edge and each piece is tested for being covered
-    from both sides. ``a``, ``b``: ``(S, 2)``; returns ``(S,)``.
+    ``[4,5]x[0,1]`` and ``[4,5]x[1,2]``. With ``box`` the outside of the box is
+    one more obstacle (:func:`border_frame`), so a path may not run between the
+    border and an obstacle flush with it either. Exact for any layout: the
+    segment is split at every rectangle edge and each piece counts when it is
+    covered from both sides but lies in no open interior (that length is
+    :func:`interior_length`'s). ``a``, ``b``: ``(..., 2)``; returns ``(...)``.
     """
+    a, b = _segments(a, b)
+    shape = a.shape[:-1]
+    a, b = a.reshape(-1, 2), b.reshape(-1, 2)
+    rects = _inexact(rects).reshape(-1, 4)
+    if box is not None:
+        rects = np.concatenate([rects, border_frame(box)])
     out = np.zeros(a.shape[0])
     if rects.shape[0] < 2:
-        return out
-    for axis in (0, 1):
-        along, across = axis, 1 - axis
-        on_line = (a[:, across] == b[:, across]) & (a[:, along] != b[:, along])
-        line = a[:, across][:, None]
-        on_some_edge = ((rects[None, :, across] == line) | (rects[None, :, across + 2] == line)).any(axis=1)
-        for s in np.flatnonzero(on_line & on_some_edge):
-            lo, hi = sorted((a[s, along], b[s, along]))
-            cuts = np.unique(np.clip(np.concatenate(([lo, hi], rects[:, along], rects[:, along + 2])), lo, hi))
-            mids, widths = (cuts[1:] + cuts[:-1]) / 2, np.diff(cuts)
-            c = a[s, across]
-            spans = (rects[None, :, along] < mids[:, None]) & (mids[:, None] < rects[None, :, along + 2])
-            above = (spans & (rects[None, :, across] <= c) & (c < rects[None, :, across + 2])).any(axis=1)
-            below = (spans & (rects[None, :, across] < c) & (c <= rects[None, :, across + 2])).any(axis=1)
-            out[s] += widths[above & below].sum()
-    return out
+        return out.reshape(shape)
+    lines = seam_lines(rects)
+    for along in (0, 1):
+        across = 1 - along
+        # Candidates first (usually none): axis-parallel segments on a line a seam can lie on.
+        line = a[:, across]
+        parallel = (line == b[:, across]) & (a[:, along] != b[:, along])
+        if lines[across].size == 0 or not parallel.any():
+            continue
+        candidates = np.flatnonzero(parallel & np.isin(line, lines[across]))
+        if candidates.size == 0:
+            continue
+        c = line[candidates][:, None, None]  # (C, 1, 1)
+        lo = np.minimum(a[candidates, along], b[candidates, along])[:, None]
+        hi = np.maximum(a[candidates, along], b[candidates, along])[:, None]
+        edges = np.broadcast_to(rects[:, [along, along + 2]].reshape(1, -1), (len(candidates), 2 * len(rects)))
+        cuts = np.sort(np.clip(np.concatenate([lo, hi, edges], axis=1), lo, hi), axis=1)  # (C, 2M+2)
+        mids, widths = (cuts[:, 1:] + cuts[:, :-1])[..., None] / 2, np.diff(cuts, axis=1)
+        spans = (rects[:, along] < mids) & (mids < rects[:, along + 2])  # (C, pieces, M)
+        low, high = rects[:, across], rects[:, across + 2]
+        above = (spans & (low <= c) & (c < high)).any(axis=-1)
+        below = (spans & (low < c) & (c <= high)).any(axis=-1)
+        within = (spans & (low < c) & (c < high)).any(axis=-1)
+        out[candidates] += np.where(above & below & ~within, widths, 0.0).sum(axis=1)
+    return out.reshape(shape)
 
 
 def path_collision_length(path: np.ndarray, rects: np.ndarray, box: np.ndarray) -> tuple[float, float]:
     """Exact verification of one path ``(P, 2)``: (length in obstacles, length out of bounds)."""
     a, b = path[:-1], path[1:]
-    inside = interior_length(a, b, rects).sum() + seam_length(a, b, rects).sum()
+    inside = interior_length(a, b, rects).sum() + seam_length(a, b, rects, box).sum()
     return float(inside), float(outside_length(a, b, box).sum())
 
 

@@ -19,8 +19,10 @@ refines the winning path. The global best is always the best of all particles.
 Usage::
 
     state = initialize(settings, cost, bounds, start, goal, rng)
-    while stop_reason(state, settings) is None:
-        state = step(state, settings, cost, bounds, rng)
+    limits = SwarmLimits.of(settings, bounds, state.positions.shape)  # once per run
+    while (reason := stop_reason(state, settings)) is None:
+        state = step(state, settings, cost, bounds, rng, limits)
+    state = mark_stopped(state, reason)  # its stop_reason set, the event "stop: <reason>" added
 
 The core knows nothing of files or viewers; each state is an immutable
 snapshot an observer can keep.
@@ -28,22 +30,24 @@ snapshot an observer can keep.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
-from functools import cached_property, lru_cache
+from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 
-from .cost import CostTerms, SwarmCost
+from .cost.base import CostTerms, SwarmCost
+from .events import Event, EventKind
 from .geometry import segment_lengths
 from .scenario import PSOSettings
 
-__all__ = ["SwarmState", "initialize", "mark_stopped", "step", "stop_reason"]
+__all__ = ["SwarmLimits", "SwarmState", "initialize", "mark_stopped", "step", "stop_reason"]
 
 # Initialization, not tuned per scenario (see _random_paths):
 ONE_VIA_SHARE = 0.5  # share of particles detouring through one via point; the others through two
 WAYPOINT_JITTER = 0.5  # spacing jitter of waypoints along a detour, in units of the even spacing
 INITIAL_SPEED = 0.1  # initial velocities are uniform within this fraction of v_max
-_STOP_EVENT = "stop: "  # the event of a run's last state: "stop: <reason>"
 
 
 def _frozen(array: np.ndarray) -> np.ndarray:
@@ -60,24 +64,35 @@ def _frozen(array: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class SwarmState:
-    """The swarm after one iteration (iteration 0 is the initial swarm)."""
+    """The swarm after one iteration (iteration 0 is the initial swarm). Its arrays are read-only."""
 
     iteration: int
-    positions: np.ndarray  # (n, K, 2)
-    velocities: np.ndarray  # (n, K, 2)
+    positions: np.ndarray  # (n, K, 2) x
+    velocities: np.ndarray  # (n, K, 2) v
     costs: np.ndarray  # (n,) total cost of the current positions
     terms: CostTerms  # the named terms behind ``costs``
-    pbest_positions: np.ndarray  # (n, K, 2)
+    pbest_positions: np.ndarray  # (n, K, 2) pbest
     pbest_costs: np.ndarray  # (n,)
     pbest_lengths: np.ndarray  # (n,) path length of each personal best
-    gbest_index: int  # the particle whose personal best is the global best (tau)
+    gbest_index: int  # tau: the particle whose personal best is the global best
     inertia: float  # omega used to reach this state
     rho: float  # GCPSO search radius for the next step
     successes: int  # consecutive iterations in which the global best improved
     failures: int  # consecutive iterations in which it did not
     stall: int  # iterations since the global best last improved by more than epsilon
-    events: tuple[str, ...] = ()  # what happened in this iteration, in words
+    events: tuple[Event, ...] = ()  # what happened in this iteration
     subswarm: np.ndarray | None = None  # (n,) the island of each particle, all 0 once merged
+    stop_reason: str | None = None  # set on the run's last state: "iteration limit" or "converged"
+    pbest_collision_free: np.ndarray | None = None  # (n,) bool: the cost's verdict on each personal best
+
+    def __post_init__(self) -> None:
+        # Through __dict__, as object.__setattr__ would, at a third of its cost per array (the
+        # freezing measured 5 us of a 100-particle step that way, ~2 us this way).
+        fields = self.__dict__
+        for name in _ARRAYS:
+            value = fields[name]
+            if value is not None and (not isinstance(value, np.ndarray) or value.flags.writeable):
+                fields[name] = _frozen(value)
 
     @property
     def particles(self) -> int:
@@ -97,77 +112,67 @@ class SwarmState:
 
     @property
     def gbest_collision_free(self) -> bool:
-        """cost = length + collision + bounds: equal exactly when both penalties are 0."""
-        return self.gbest_cost == self.gbest_length
+        """Whether the global best is collision-free, as its cost judged it."""
+        return bool(self.pbest_collision_free[self.gbest_index])
 
     @property
     def is_last(self) -> bool:
         """Whether the run stops after this state (see :func:`mark_stopped`)."""
-        return any(event.startswith(_STOP_EVENT) for event in self.events)
+        return self.stop_reason is not None
 
     @cached_property
     def metrics(self) -> dict[str, float]:
-        """Convergence diagnostics of this iteration, computed once however many sinks ask.
-
-        Written with bare ufunc reductions: the same arithmetic, summed in the same order, as
-        ``mean`` and ``np.linalg.norm(axis=...)``, so the same bits (a recorder test compares
-        them), at well under half their call overhead; every recorder pays this once per
-        iteration.
-        """
+        """Convergence diagnostics of this iteration, computed once however many sinks ask."""
         n = self.particles
-        add, sqrt = np.add.reduce, np.sqrt
-        flat = self.positions.reshape(n, -1)
-        deviation = flat - add(flat, axis=0) / n  # from the centroid, in the 2K-dim search space
-        squares = self.velocities * self.velocities
-        # (n, K) per-waypoint speed; a sum of two is a + b whichever way it is reduced
-        speeds = sqrt(squares[..., 0] + squares[..., 1])
-        costs = self.costs
-        feasible = np.count_nonzero(self.terms.collision_free)
+        deviation = self.positions.reshape(n, -1)
+        deviation = deviation - deviation.mean(axis=0)  # from the centroid, in the 2K-dim search space
+        speeds = np.linalg.norm(self.velocities, axis=-1)  # (n, K) per-waypoint speed
         return {
             "gbest_cost": self.gbest_cost,
             "gbest_length": self.gbest_length,
-            "mean_cost": float(add(costs) / n),
-            "median_cost": float(np.median(costs)),
+            "mean_cost": float(self.costs.mean()),
+            "median_cost": float(np.median(self.costs)),
             # Mean distance to the swarm's centroid in the 2K-dimensional search space.
-            "diversity": float(add(sqrt(add(deviation * deviation, axis=1))) / n),
-            "mean_speed": float(add(speeds, axis=None) / speeds.size),
-            "feasible_fraction": float(feasible / n),
+            "diversity": float(np.linalg.norm(deviation, axis=1).mean()),
+            "mean_speed": float(speeds.mean()),
+            "feasible_fraction": float(np.count_nonzero(self.terms.collision_free) / n),
             "rho": float(self.rho),
             "inertia": float(self.inertia),
             "subswarms": float(self.subswarm.max() + 1),
         }
 
 
-_ARRAYS = ("positions", "velocities", "costs", "pbest_positions", "pbest_costs", "pbest_lengths", "subswarm")
-
-
-def _make_state(**fields) -> SwarmState:
-    """A state of fresh arrays (or ones already frozen), made read-only here for good."""
-    for key in _ARRAYS:
-        fields[key] = _frozen(fields[key])
-    # What the frozen dataclass's __init__ does, without its object.__setattr__ per field (2 us,
-    # 4% of a 100-particle step). Every field is given, so no default is skipped.
-    state = object.__new__(SwarmState)
-    state.__dict__.update(fields)
-    return state
+_ARRAYS = (
+    "positions", "velocities", "costs", "pbest_positions", "pbest_costs", "pbest_lengths", "subswarm",
+    "pbest_collision_free",
+)
 
 
 def _extent(bounds: np.ndarray) -> np.ndarray:
     return bounds[2:] - bounds[:2]
 
 
-@lru_cache(maxsize=2)  # ~5 MB an entry at 10,000 particles: the run in progress and one more
-def _limits(clamp: float, bounds: bytes, shape: tuple[int, ...]) -> tuple[np.ndarray, ...]:
-    """``(-v_max, v_max, lower, upper)`` broadcast to a swarm's shape, read-only: built once per run.
+@dataclass(frozen=True, eq=False)
+class SwarmLimits:
+    """A run's constant clamps, each broadcast to the swarm's shape ``(n, K, 2)``: built once per run.
 
     Full-size operands rather than ``(2,)`` ones: numpy runs a ``(2,)`` operand broadcast over
-    ``(n, K, 2)`` in an inner loop of two elements, which makes each clamp several times slower.
-    ``bounds`` is the float64 box's bytes: as floats, a box at -0.0 would hit one cached at 0.0
-    and the clamped waypoints' zeros would change sign with what ran before in the process.
+    ``(n, K, 2)`` in an inner loop of two elements. Measured (np.maximum in place, numpy 2,
+    best of 5 x 2,000): 6.1 us with a (2,) operand vs 0.8 us full-size at 100 particles, 433 vs
+    62 us at 10,000; a step clamps four times.
     """
-    box = np.frombuffer(bounds, dtype=float)
-    v_max = clamp * _extent(box)
-    return tuple(_frozen(np.broadcast_to(limit, shape).copy()) for limit in (-v_max, v_max, box[:2], box[2:]))
+
+    velocity_low: np.ndarray  # -v_max
+    velocity_high: np.ndarray  # v_max = velocity_clamp * the world's extent
+    lower: np.ndarray  # the box's lower corner
+    upper: np.ndarray  # its upper corner
+
+    @classmethod
+    def of(cls, settings: PSOSettings, bounds: np.ndarray, shape: tuple[int, ...]) -> "SwarmLimits":
+        box = np.asarray(bounds, dtype=float)
+        v_max = settings.velocity_clamp * _extent(box)
+        limits = (-v_max, v_max, box[:2], box[2:])
+        return cls(*(_frozen(np.broadcast_to(limit, shape).copy()) for limit in limits))
 
 
 def _subswarms(settings: PSOSettings) -> int:
@@ -190,7 +195,9 @@ def _leaders(pbest_costs: np.ndarray, count: int) -> np.ndarray:
     return pbest_costs.reshape(rows, count).argmin(axis=0) * count + np.arange(count)
 
 
-def _random_paths(settings: PSOSettings, start: np.ndarray, goal: np.ndarray, bounds: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+def _random_paths(
+    settings: PSOSettings, start: np.ndarray, goal: np.ndarray, bounds: np.ndarray, rng: np.random.Generator
+) -> np.ndarray:
     """Waypoints spread along start -> via points -> goal, via points uniform in the world.
 
     No planner is involved: each particle is a random detour, one or two via
@@ -234,12 +241,14 @@ def initialize(
     terms = cost(positions)
     costs = terms.total
     gbest = int(np.argmin(costs))
-    return _make_state(
+    return SwarmState(
         iteration=0, positions=positions, velocities=velocities, costs=costs, terms=terms,
         pbest_positions=positions.copy(), pbest_costs=costs.copy(), pbest_lengths=terms.length.copy(),
+        pbest_collision_free=terms.collision_free.copy(),
         gbest_index=gbest,
         inertia=settings.inertia(0), rho=settings.rho * float(_extent(bounds).max()),
-        successes=0, failures=0, stall=0, events=(f"initial gbest: particle {gbest}, cost {costs[gbest]:.6g}",),
+        successes=0, failures=0, stall=0,
+        events=(Event(EventKind.INITIAL, f"initial gbest: particle {gbest}, cost {costs[gbest]:.6g}"),),
         subswarm=np.arange(settings.particles) % _subswarms(settings),
     )
 
@@ -250,108 +259,193 @@ def step(
     cost: SwarmCost,
     bounds: np.ndarray,
     rng: np.random.Generator,
+    limits: SwarmLimits | None = None,
 ) -> SwarmState:
-    """One PSO iteration: eqs. (3)-(5), then (1)-(2) and the GCPSO radius update."""
-    omega = settings.inertia(state.iteration)
-    x, v, pbest = state.positions, state.velocities, state.pbest_positions
-    tau = state.gbest_index
-    subswarm = state.subswarm
-    count = int(subswarm.max()) + 1
-    # One draw for r1, r2 and r3: the numbers of one draw each, in the same order, at one call's cost.
-    size = x.size
-    draws = rng.random(2 * size + (size // len(x) if settings.gcpso else 0))
-    r1, r2 = draws[:size].reshape(x.shape), draws[size : 2 * size].reshape(x.shape)
-    # (3) as omega v + (c1 r1)(pbest - x) + (c2 r2)(social - x), summed left to right, in place
-    # in fresh arrays: the same arithmetic with fewer allocations (and page faults, for large swarms).
-    gap = pbest - x
-    velocities = omega * v
-    if settings.gcpso:
-        # (5) gbest - x[tau] + omega v[tau] + rho (1 - 2 r3), taking the first two from (3)'s terms.
-        r3 = draws[2 * size :].reshape(x.shape[1:])
-        perturbed = gap[tau] + velocities[tau] + state.rho * (1.0 - 2.0 * r3)
-    r1 *= settings.c1
-    r1 *= gap
-    velocities += r1
-    # Each particle follows the best of its own sub-swarm; with one sub-swarm that is gbest (2).
-    if count > 1:
-        followed = _leaders(state.pbest_costs, count)[subswarm]
-        social = pbest.take(followed, axis=0, out=gap, mode="clip")  # "clip": no buffer; all are valid
-    else:
-        social = pbest[tau]
-    np.subtract(social, x, out=gap)
-    r2 *= settings.c2
-    r2 *= gap
-    velocities += r2
-    if settings.gcpso:
-        velocities[tau] = perturbed
-    low, high, lower, upper = _limits(settings.velocity_clamp, np.asarray(bounds, dtype=float).tobytes(), x.shape)
-    # np.minimum/np.maximum rather than np.clip: the same values, a fifth of the call overhead.
-    np.maximum(velocities, low, out=velocities)
-    np.minimum(velocities, high, out=velocities)
-    moved = np.add(x, velocities, out=r1)  # (4), in r1's buffer
-    # The world is a hard wall: a waypoint stops at the border and loses that velocity component.
-    # The positions take the gaps' buffer.
-    positions = np.maximum(moved, lower, out=gap)
-    np.minimum(positions, upper, out=positions)
-    np.putmask(velocities, positions != moved, 0.0)
+    """One PSO iteration: move (eqs. 3-5), evaluate, the bests (1)-(2) and GCPSO's rho, the merge.
 
+    ``limits``: the run's :class:`SwarmLimits` (``plan`` builds them once); built here if not given.
+    """
+    if limits is None:
+        limits = SwarmLimits.of(settings, bounds, state.positions.shape)
+    omega = settings.inertia(state.iteration)
+    subswarms = int(state.subswarm.max()) + 1
+    positions, velocities = move(state, settings, omega, limits, rng, subswarms)
     terms = cost(positions)
     costs = terms.total
-    improved = costs < state.pbest_costs  # (1)
-    pbest_positions = np.where(improved[:, None, None], positions, state.pbest_positions)
-    pbest_costs = np.where(improved, costs, state.pbest_costs)
-    pbest_lengths = np.where(improved, terms.length, state.pbest_lengths)
-    new_tau = int(pbest_costs.argmin())  # (2)
-    if pbest_costs[tau] <= pbest_costs[new_tau]:
-        new_tau = tau  # a tie (e.g. pbests shared at the merge) keeps the current leader
-    old_best, new_best = state.gbest_cost, float(pbest_costs[new_tau])
-
-    events: list[str] = []
-    success = new_best < old_best
-    if new_tau != tau:
-        # GCPSO restarts its counters whenever another particle takes the lead.
-        successes, failures = 0, 0
-        events.append(f"gbest improved: particle {new_tau} leads, cost {old_best:.6g} -> {new_best:.6g}")
-    elif success:
-        successes, failures = state.successes + 1, 0
-        events.append(f"gbest improved: particle {tau}, cost {old_best:.6g} -> {new_best:.6g}")
-    else:
-        successes, failures = 0, state.failures + 1
-    rho = state.rho
-    if settings.gcpso:
-        if successes > settings.success_threshold:
-            rho *= 2.0
-            events.append(f"perturbation succeeded {successes} times: rho doubled to {rho:.3g}")
-        elif failures > settings.failure_threshold:
-            rho *= 0.5
-            events.append(f"perturbation failed {failures} times: rho halved to {rho:.3g}")
-    stall = 0 if old_best - new_best > settings.epsilon else state.stall + 1
-    if count > 1 and state.iteration + 1 >= settings.merge_iteration:
-        bests = ", ".join(f"{pbest_costs[i]:.6g}" for i in _leaders(pbest_costs, count))
-        events.append(f"merge: {count} sub-swarms join one gbest swarm (their bests {bests})")
-        if settings.merge_share:
-            # The other sub-swarms take the global best as their personal best: pbest costs only fall.
-            losers = subswarm != subswarm[new_tau]
-            pbest_positions = np.where(losers[:, None, None], pbest_positions[new_tau], pbest_positions)
-            pbest_costs = np.where(losers, pbest_costs[new_tau], pbest_costs)
-            pbest_lengths = np.where(losers, pbest_lengths[new_tau], pbest_lengths)
-            events.append(f"merge: {int(losers.sum())} particles take the global best as their personal best")
-        subswarm = np.zeros_like(subswarm)
-        stall = 0
+    bests = personal_bests(state, positions, terms, costs)
+    successes, failures, events = _leader_record(state, bests)
+    rho, rho_events = gcpso_radius(state.rho, successes, failures, settings)
+    stall = 0 if state.gbest_cost - float(bests.costs[bests.leader]) > settings.epsilon else state.stall + 1
+    subswarm = state.subswarm
+    events += rho_events
+    if subswarms > 1 and state.iteration + 1 >= settings.merge_iteration:
+        bests, merge_events = merge_subswarms(bests, subswarm, subswarms, settings.merge_share)
+        events += merge_events
+        subswarm, stall = np.zeros_like(subswarm), 0
     if stall == settings.patience:
-        events.append(f"stagnation: no improvement above {settings.epsilon:g} for {stall} iterations")
-    return _make_state(
+        events.append(Event(
+            EventKind.STAGNATION, f"stagnation: no improvement above {settings.epsilon:g} for {stall} iterations"))
+    return SwarmState(
         iteration=state.iteration + 1, positions=positions, velocities=velocities, costs=costs,
-        terms=terms, pbest_positions=pbest_positions, pbest_costs=pbest_costs,
-        pbest_lengths=pbest_lengths, gbest_index=new_tau,
-        inertia=omega, rho=rho, successes=successes, failures=failures, stall=stall,
-        events=tuple(events), subswarm=subswarm,
+        terms=terms, pbest_positions=bests.positions, pbest_costs=bests.costs, pbest_lengths=bests.lengths,
+        pbest_collision_free=bests.collision_free,
+        gbest_index=bests.leader, inertia=omega, rho=rho, successes=successes, failures=failures,
+        stall=stall, events=tuple(events), subswarm=subswarm,
     )
 
 
+def move(
+    state: SwarmState, settings: PSOSettings, omega: float, limits: SwarmLimits, rng: np.random.Generator,
+    subswarms: int = 1,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The swarm's next positions and velocities: eqs. (3)-(5), clamped to v_max and the world.
+
+    ``subswarms``: how many islands the swarm is split into now (``state.subswarm.max() + 1``).
+
+    The world is a hard wall: a waypoint stops at the border and loses that velocity component.
+    """
+    x, v, pbest, tau = state.positions, state.velocities, state.pbest_positions, state.gbest_index
+    r1, r2, r3 = _uniforms(x.shape, settings.gcpso, rng)
+    velocities = velocity(v, x, pbest, _social(state, subswarms), r1, r2, omega, settings.c1, settings.c2)
+    if settings.gcpso:
+        velocities[tau] = perturbed_velocity(v[tau], x[tau], pbest[tau], r3, omega, state.rho)
+    # np.maximum/np.minimum rather than np.clip: the same values, measured 1.1 vs 3.4 us at
+    # 100 particles (full-size limits, best of 5 x 5,000).
+    np.maximum(velocities, limits.velocity_low, out=velocities)
+    np.minimum(velocities, limits.velocity_high, out=velocities)
+    moved = x + velocities  # (4)
+    positions = np.maximum(moved, limits.lower)
+    np.minimum(positions, limits.upper, out=positions)
+    np.putmask(velocities, positions != moved, 0.0)
+    return positions, velocities
+
+
+def _uniforms(shape: tuple[int, ...], gcpso: bool, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
+    """r1, r2 ``(n, K, 2)`` of eq. (3) and r3 ``(K, 2)`` of eq. (5) (None without GCPSO), in one draw.
+
+    The numbers of one draw each, in the same order, at one call's cost.
+    """
+    size = math.prod(shape)
+    per_particle = size // shape[0]
+    draws = rng.random(2 * size + (per_particle if gcpso else 0))
+    r3 = draws[2 * size :].reshape(shape[1:]) if gcpso else None
+    return draws[:size].reshape(shape), draws[size : 2 * size].reshape(shape), r3
+
+
+def velocity(
+    v: np.ndarray, x: np.ndarray, pbest: np.ndarray, social: np.ndarray, r1: np.ndarray, r2: np.ndarray,
+    omega: float, c1: float, c2: float,
+) -> np.ndarray:
+    """Eq. (3): ``omega v + c1 r1 (pbest - x) + c2 r2 (social - x)``, a fresh ``(n, K, 2)`` array.
+
+    ``social``: the best personal best of each particle's own sub-swarm (see :func:`_social`);
+    with one sub-swarm that is gbest, eq. (2).
+    """
+    return omega * v + (c1 * r1) * (pbest - x) + (c2 * r2) * (social - x)
+
+
+def _social(state: SwarmState, count: int) -> np.ndarray:
+    """The personal best each particle follows: ``(n, K, 2)``, or gbest's ``(K, 2)`` for one swarm."""
+    if count == 1:
+        return state.pbest_positions[state.gbest_index]
+    # take rather than fancy indexing: the same rows, measured 0.5 vs 1.9 us at 100 particles.
+    return state.pbest_positions.take(_leaders(state.pbest_costs, count)[state.subswarm], axis=0)
+
+
+def perturbed_velocity(
+    v_tau: np.ndarray, x_tau: np.ndarray, gbest: np.ndarray, r3: np.ndarray, omega: float, rho: float
+) -> np.ndarray:
+    """Eq. (5), GCPSO: the gbest particle tau's velocity ``-x_tau + gbest + omega v_tau + rho (1 - 2 r3)``, ``(K, 2)``.
+
+    So that tau moves to ``gbest + omega v_tau + rho (1 - 2 r3)``: a random search of radius rho around gbest.
+    """
+    return (gbest - x_tau) + omega * v_tau + rho * (1.0 - 2.0 * r3)
+
+
+class Bests(NamedTuple):
+    """Personal bests after an iteration and the particle holding the global best."""
+
+    positions: np.ndarray  # (n, K, 2)
+    costs: np.ndarray  # (n,)
+    lengths: np.ndarray  # (n,)
+    collision_free: np.ndarray  # (n,) bool
+    leader: int  # tau
+
+
+def personal_bests(state: SwarmState, positions: np.ndarray, terms: CostTerms, costs: np.ndarray) -> Bests:
+    """Eqs. (1)-(2): each particle keeps the better of its pbest and its new position; gbest the best pbest.
+
+    ``terms``: the cost terms of ``positions``; ``costs``: their total (computed once by the caller).
+    """
+    improved = costs < state.pbest_costs  # (1)
+    pbest_costs = np.where(improved, costs, state.pbest_costs)
+    tau = state.gbest_index
+    leader = int(pbest_costs.argmin())  # (2)
+    if pbest_costs[tau] <= pbest_costs[leader]:
+        leader = tau  # a tie (e.g. pbests shared at the merge) keeps the current leader
+    return Bests(
+        positions=np.where(improved[:, None, None], positions, state.pbest_positions),
+        costs=pbest_costs,
+        lengths=np.where(improved, terms.length, state.pbest_lengths),
+        collision_free=np.where(improved, terms.collision_free, state.pbest_collision_free),
+        leader=leader,
+    )
+
+
+def _leader_record(state: SwarmState, bests: Bests) -> tuple[int, int, list[Event]]:
+    """GCPSO's consecutive successes and failures of the global best, and the improvement event."""
+    tau, leader = state.gbest_index, bests.leader
+    old_best, new_best = state.gbest_cost, float(bests.costs[leader])
+    if leader != tau:
+        # GCPSO restarts its counters whenever another particle takes the lead.
+        text = f"gbest improved: particle {leader} leads, cost {old_best:.6g} -> {new_best:.6g}"
+        return 0, 0, [Event(EventKind.IMPROVED, text)]
+    if new_best < old_best:
+        text = f"gbest improved: particle {tau}, cost {old_best:.6g} -> {new_best:.6g}"
+        return state.successes + 1, 0, [Event(EventKind.IMPROVED, text)]
+    return 0, state.failures + 1, []
+
+
+def gcpso_radius(rho: float, successes: int, failures: int, settings: PSOSettings) -> tuple[float, list[Event]]:
+    """GCPSO's search radius for the next step: doubled after more than s_c successes, halved after f_c failures."""
+    if not settings.gcpso:
+        return rho, []
+    if successes > settings.success_threshold:
+        rho *= 2.0
+        text = f"perturbation succeeded {successes} times: rho doubled to {rho:.3g}"
+        return rho, [Event(EventKind.RHO_DOUBLED, text)]
+    if failures > settings.failure_threshold:
+        rho *= 0.5
+        return rho, [Event(EventKind.RHO_HALVED, f"perturbation failed {failures} times: rho halved to {rho:.3g}")]
+    return rho, []
+
+
+def merge_subswarms(bests: Bests, subswarm: np.ndarray, count: int, share: bool) -> tuple[Bests, list[Event]]:
+    """The ``count`` islands become one swarm; with ``share`` the others take gbest as their pbest.
+
+    Sharing only lowers pbest costs (gbest is the best of all), so eq. (1) still holds.
+    """
+    leaders = ", ".join(f"{bests.costs[i]:.6g}" for i in _leaders(bests.costs, count))
+    events = [Event(EventKind.MERGE, f"merge: {count} sub-swarms join one gbest swarm (their bests {leaders})")]
+    if not share:
+        return bests, events
+    tau = bests.leader
+    losers = subswarm != subswarm[tau]
+    shared = Bests(
+        positions=np.where(losers[:, None, None], bests.positions[tau], bests.positions),
+        costs=np.where(losers, bests.costs[tau], bests.costs),
+        lengths=np.where(losers, bests.lengths[tau], bests.lengths),
+        collision_free=np.where(losers, bests.collision_free[tau], bests.collision_free),
+        leader=tau,
+    )
+    text = f"merge: {int(losers.sum())} particles take the global best as their personal best"
+    events.append(Event(EventKind.MERGE, text))
+    return shared, events
+
+
 def mark_stopped(state: SwarmState, reason: str) -> SwarmState:
-    """The run's last state: ``state`` with the event ``stop: <reason>`` (see ``is_last``)."""
-    return replace(state, events=state.events + (f"{_STOP_EVENT}{reason}",))
+    """The run's last state: ``state`` with its ``stop_reason`` and the event ``stop: <reason>``."""
+    return replace(state, stop_reason=reason, events=state.events + (Event(EventKind.STOP, f"stop: {reason}"),))
 
 
 def stop_reason(state: SwarmState, settings: PSOSettings) -> str | None:

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ...errors import RecordingError
+from ...events import Event
 from . import schema as S
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -39,7 +40,6 @@ _OPTIMUM_RGBA = np.frombuffer(bytes([60, 200, 90, 255]), "<u4")[0]
 _START_RGBA = np.frombuffer(bytes([255, 255, 255, 255]), "<u4")[0]
 _GOAL_RGBA = np.frombuffer(bytes([255, 255, 255, 255]), "<u4")[0]
 _GBEST_LINE_RGBA = (1.0, 0.85, 0.1, 1.0)  # the global best's LINE_STRIP in the SceneUpdate
-_EVENT_LEVELS = {"stagnation": "WARNING", "interrupted": "WARNING"}  # event prefix -> Log level
 
 
 @functools.lru_cache(maxsize=4096)  # keys, lengths and iteration numbers repeat
@@ -242,10 +242,10 @@ class Encoders:
         message.timestamp.seconds = seconds
         message.timestamp.nanos = nanos
 
-    def log(self, iteration: int, text: str) -> bytes:
+    def log(self, iteration: int, event: Event) -> bytes:
         Log = self.fg["Log"]
-        level = next((lvl for prefix, lvl in _EVENT_LEVELS.items() if prefix in text.split(":")[0]), "INFO")
-        message = Log(level=getattr(Log, level), message=text, name="psoviz")
+        # Foxglove's Log levels are spelled as psoviz's (DEBUG, INFO, WARNING).
+        message = Log(level=getattr(Log, event.level.name), message=str(event), name="psoviz")
         self._time(message, iteration)
         return message.SerializeToString()
 

@@ -5,6 +5,7 @@ waypoints, goal. The cost is::
 
     total = length + collision + bounds
     collision = penalty * (length inside + escape depth) + infeasible_offset * [length inside > 0]
+    (length inside: in the open obstacles, or along a seam of touching ones or of one and the border)
     bounds    = penalty * (length outside the world shrunk by the clearance) + infeasible_offset * [that > 0]
 
 The length-proportional part pulls colliding paths out smoothly; the offset
@@ -15,56 +16,16 @@ corner (an exact penalty alone leaves it on either side of the edge).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
-from typing import Protocol
-
 import numpy as np
 
-from .geometry import CONTACT_TOLERANCE, escape_depth, interior_length, outside_length, segment_lengths
-from .scenario import Scenario
+from ..geometry import (
+    CONTACT_TOLERANCE, border_frame, escape_depth, interior_length, outside_length, seam_length, seam_lines,
+    segment_lengths,
+)
+from ..scenario import Scenario
+from .base import CostTerms
 
-__all__ = ["CostTerms", "SwarmCost", "PathCost", "make_cost"]
-
-
-@dataclass(frozen=True)
-class CostTerms:
-    """Per-particle cost terms, each ``(n,)``."""
-
-    length: np.ndarray
-    collision: np.ndarray
-    bounds: np.ndarray
-
-    @property
-    def total(self) -> np.ndarray:
-        return self.length + self.collision + self.bounds
-
-    @property
-    def collision_free(self) -> np.ndarray:
-        return (self.collision == 0) & (self.bounds == 0)
-
-    @classmethod
-    def names(cls) -> tuple[str, ...]:
-        return tuple(f.name for f in fields(cls))
-
-    def as_dict(self) -> dict[str, np.ndarray]:
-        return {name: getattr(self, name) for name in self.names()}
-
-
-class SwarmCost(Protocol):
-    """What the PSO core needs from a cost: paths to show and terms to minimize.
-
-    Costs may also offer ``encode(path, K)``, the waypoints that stand for a given
-    path (for ``init: expert``).
-    """
-
-    def paths(self, positions: np.ndarray) -> np.ndarray:
-        """The polylines ``(n, P, 2)`` that particles ``(n, K, 2)`` stand for."""
-
-    def route(self, position: np.ndarray) -> np.ndarray:
-        """The path ``(P, 2)`` the robot drives for one particle ``(K, 2)`` (cells mode: every cell)."""
-
-    def __call__(self, positions: np.ndarray) -> CostTerms:
-        """Cost terms of particles ``(n, K, 2)``."""
+__all__ = ["PathCost"]
 
 
 class PathCost:
@@ -75,6 +36,10 @@ class PathCost:
         self.goal = np.asarray(scenario.goal, dtype=float)
         self.rects = scenario.obstacle_bounds(inflated=True)
         self.box = scenario.free_box()
+        # The obstacles and the outside of the world, for the seams between them; most layouts
+        # have none, and then the cost skips the test (measured: 35 us of a 100-particle step).
+        self.walls = np.concatenate([self.rects, border_frame(self.box)])
+        self.seams = any(line.size for line in seam_lines(self.walls))
         self.penalty = scenario.pso.penalty
         self.infeasible_offset = scenario.pso.infeasible_offset
 
@@ -121,21 +86,17 @@ class PathCost:
         inside = interior_length(a, b, self.rects, lengths)  # (n, K+1, M)
         depth = escape_depth(a, b, self.rects, inside > CONTACT_TOLERANCE)
         inside, depth = inside.sum(axis=(-1, -2)), depth.sum(axis=(-1, -2))
+        if self.seams:
+            # Along a seam between touching obstacles or an obstacle and the border: inside
+            # their union though in no open interior.
+            inside = inside + seam_length(a, b, self.walls).sum(axis=-1)
         outside = outside_length(a, b, self.box).sum(axis=-1)
         return CostTerms(
             length=lengths.sum(axis=-1),
             collision=self._violation(inside, inside + depth),
             bounds=self._violation(outside, outside),
+            collision_free=(inside <= CONTACT_TOLERANCE) & (outside <= CONTACT_TOLERANCE),
         )
 
     def _violation(self, length: np.ndarray, severity: np.ndarray) -> np.ndarray:
         return np.where(length > CONTACT_TOLERANCE, self.penalty * severity + self.infeasible_offset, 0.0)
-
-
-def make_cost(scenario: Scenario) -> SwarmCost:
-    """The cost for the scenario's mode."""
-    if scenario.pso.mode == "cells":
-        from .cells import CellPathCost
-
-        return CellPathCost(scenario)
-    return PathCost(scenario)
