@@ -1,0 +1,153 @@
+"""The exact shortest collision-free path among axis-aligned rectangles, for large maps.
+
+:func:`shortest_path` is what ``reference.visibility_optimum`` computes (Dijkstra over the
+visibility graph of start, goal and the obstacle corners), in the same semantics, with the
+outside of the world as one more obstacle:
+
+* free space is the closed ``box`` minus the open interiors of the obstacles; touching an edge
+  or passing through a corner is free;
+* a zero-width seam is not: running along the shared edge of two touching obstacles is blocked,
+  and so is running along the world border where an obstacle is flush with it (the outside of
+  the box is four slabs, obstacles in the seam rule like any other);
+* a segment is blocked when its length inside the open interiors (summed over obstacles), out of
+  the box, or along a seam exceeds ``CONTACT_TOLERANCE``.
+
+How it scales (1,000 obstacles in well under a second, 10,000 in seconds rather than hours):
+
+* **tangent pruning**: a shortest path bends at a corner only around an obstacle having that
+  corner, with both its segments tangent to it there. At an (xmin, ymin) or (xmax, ymax) corner
+  that is a direction with dx*dy <= 0, at the other two dx*dy >= 0. A pair failing this at
+  either end is dropped before any geometry: about three quarters of the pairs;
+* **a uniform grid** of the obstacles: a pair's segment is tested only against the obstacles in
+  the cells it crosses, walked from one end and stopped at the first blocking one (in a cluttered
+  map, a few cells);
+* both in a numba kernel (:mod:`psoviz._visibility_numba`, imported on the first call, compiled
+  once per machine: ``cache=True``). The per-obstacle test is ``geometry.interior_length``'s
+  arithmetic operation for operation, so visibility decisions are bit-identical to the numpy code.
+
+Still all O(N^2) pairs are enumerated (N corners): cheap per pair, but it is the bound.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .geometry import CONTACT_TOLERANCE
+
+__all__ = ["shortest_path", "visibility_nodes", "world_slabs"]
+
+
+def world_slabs(box: np.ndarray, margin: float) -> np.ndarray:
+    """The outside of the closed ``box`` as four rectangles overlapping at the corners: (4, 4)."""
+    x0, y0, x1, y1 = (float(v) for v in box)
+    m = float(margin)
+    return np.array([
+        [x0 - m, y0 - m, x0, y1 + m],  # left
+        [x1, y0 - m, x1 + m, y1 + m],  # right
+        [x0 - m, y0 - m, x1 + m, y0],  # bottom
+        [x0 - m, y1, x1 + m, y1 + m],  # top
+    ])
+
+
+def visibility_nodes(rects: np.ndarray, box: np.ndarray, start, goal) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes ``(N, 2)``: start, goal, then the distinct obstacle corners in the closed box and not
+    strictly inside another obstacle (sorted, as ``reference.visibility_optimum`` orders them);
+    and each node's corner kinds (see :func:`psoviz._visibility_numba.visible_edges`)."""
+    rects = np.asarray(rects, float).reshape(-1, 4)
+    box = np.asarray(box, float)
+    corners = np.concatenate([rects[:, [0, 1]], rects[:, [2, 3]], rects[:, [2, 1]], rects[:, [0, 3]]])
+    kinds = np.repeat(np.array([1, 1, 2, 2], np.int64), len(rects))
+    in_world = np.all((corners >= box[:2]) & (corners <= box[2:]), axis=1)
+    corners, kinds = corners[in_world], kinds[in_world]
+    keep = ~_strictly_inside(corners, rects)
+    unique, inverse = np.unique(corners[keep], axis=0, return_inverse=True)
+    kind = np.zeros(len(unique), np.int64)
+    np.bitwise_or.at(kind, inverse.reshape(-1), kinds[keep])
+    nodes = np.concatenate([np.array([start, goal], float).reshape(2, 2), unique.reshape(-1, 2)])
+    return nodes, np.concatenate([[3, 3], kind]).astype(np.int64)
+
+
+def _strictly_inside(points: np.ndarray, rects: np.ndarray) -> np.ndarray:
+    """Whether each point lies in the open interior of some rectangle (sort-and-sweep over x)."""
+    inside = np.zeros(len(points), bool)
+    if len(rects) == 0 or len(points) == 0:
+        return inside
+    # Rectangles in blocks, points pre-selected by x with a sorted search: memory stays linear.
+    order = np.argsort(points[:, 0], kind="stable")
+    xs = points[order, 0]
+    for r in rects:
+        lo, hi = np.searchsorted(xs, r[0], side="right"), np.searchsorted(xs, r[2], side="left")
+        if hi <= lo:
+            continue
+        idx = order[lo:hi]
+        p = points[idx]
+        hit = (r[0] < p[:, 0]) & (p[:, 0] < r[2]) & (r[1] < p[:, 1]) & (p[:, 1] < r[3])
+        inside[idx[hit]] = True
+    return inside
+
+
+def _grid(rects: np.ndarray, box: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A uniform grid over the box: (x0, y0, cell, nx, ny), CSR cell -> obstacles (closed extents)."""
+    x0, y0, x1, y1 = (float(v) for v in box)
+    w, h = max(x1 - x0, 1e-12), max(y1 - y0, 1e-12)
+    m = max(len(rects), 1)
+    cell = np.sqrt(w * h / m)  # about one obstacle per cell
+    if len(rects):
+        typical = float(np.median(np.maximum(rects[:, 2] - rects[:, 0], rects[:, 3] - rects[:, 1])))
+        cell = max(cell, 0.5 * typical) if typical > 0 else cell
+    cell = max(cell, max(w, h) / 2048)
+    nx, ny = int(np.ceil(w / cell)) or 1, int(np.ceil(h / cell)) or 1
+    cx0 = np.clip(np.floor((rects[:, 0] - x0) / cell), 0, nx - 1).astype(np.int64)
+    cx1 = np.clip(np.floor((rects[:, 2] - x0) / cell), 0, nx - 1).astype(np.int64)
+    cy0 = np.clip(np.floor((rects[:, 1] - y0) / cell), 0, ny - 1).astype(np.int64)
+    cy1 = np.clip(np.floor((rects[:, 3] - y0) / cell), 0, ny - 1).astype(np.int64)
+    # Obstacles entirely outside the box are not registered (the slabs cover them for the tests).
+    outside = (rects[:, 2] < x0) | (rects[:, 0] > x1) | (rects[:, 3] < y0) | (rects[:, 1] > y1)
+    cells, items = [], []
+    for q in np.flatnonzero(~outside):
+        xs, ys = np.arange(cx0[q], cx1[q] + 1), np.arange(cy0[q], cy1[q] + 1)
+        c = (ys[:, None] * nx + xs[None, :]).reshape(-1)
+        cells.append(c)
+        items.append(np.full(len(c), q, np.int64))
+    cells = np.concatenate(cells) if cells else np.zeros(0, np.int64)
+    items = np.concatenate(items) if items else np.zeros(0, np.int64)
+    order = np.argsort(cells, kind="stable")
+    start = np.zeros(nx * ny + 1, np.int64)
+    np.cumsum(np.bincount(cells, minlength=nx * ny), out=start[1:])
+    return np.array([x0, y0, cell, nx, ny], float), start, items[order]
+
+
+def shortest_path(rects, box, start, goal) -> tuple[float, np.ndarray]:
+    """The exact shortest collision-free path from ``start`` to ``goal``.
+
+    ``rects``: ``(M, 4)`` obstacles ``xmin, ymin, xmax, ymax`` (already inflated by any
+    clearance); ``box``: ``(4,)`` the region the path may use (``Scenario.free_box()``).
+    Returns ``(length, path (P, 2))`` from start to goal; ``(inf, (0, 2) array)`` when the goal
+    cannot be reached.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    from . import _visibility_numba as kernels  # numba: imported here, not with the module
+
+    rects = np.ascontiguousarray(np.asarray(rects, float).reshape(-1, 4))
+    box = np.asarray(box, float).reshape(4)
+    nodes, kind = visibility_nodes(rects, box, start, goal)
+    extent = np.abs(np.concatenate([rects.reshape(-1), box, nodes.reshape(-1)])).max()
+    slabs = world_slabs(box, 2.0 * extent + 1.0)
+    outside = np.any((nodes < box[:2]) | (nodes > box[2:]), axis=1)
+    grid, cell_start, cell_items = _grid(rects, box)
+    i, j = kernels.visible_edges(
+        np.ascontiguousarray(nodes), kind, rects, slabs, outside, grid, cell_start, cell_items,
+        CONTACT_TOLERANCE,
+    )
+    weights = np.linalg.norm(nodes[i] - nodes[j], axis=1)
+    n = len(nodes)
+    graph = coo_matrix((weights, (i, j)), shape=(n, n)).tocsr()
+    distances, predecessors = dijkstra(graph, directed=False, indices=0, return_predecessors=True)
+    if not np.isfinite(distances[1]):
+        return float("inf"), np.zeros((0, 2))
+    order = [1]
+    while order[-1] != 0:
+        order.append(int(predecessors[order[-1]]))
+    return float(distances[1]), nodes[order[::-1]]
