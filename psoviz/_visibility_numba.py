@@ -171,8 +171,173 @@ def _blocked(ax, ay, bx, by, rects, slabs, use_slabs, grid, cell_start, cell_ite
     return False
 
 
+NBINS = 64  # angular bins of the occlusion cull, in pseudo-angle (diamond angle) units [0, 4)
+NSUB = 16  # sub-bins per bin: a bin is hidden by several obstacles, each hiding some sub-bins
+MAX_RINGS = 16  # the cull looks for obstacles at most this many grid cells away
+
+
 @njit(**_JIT)
-def visible_edges(nodes, kind, rects, slabs, outside, grid, cell_start, cell_items, tol):
+def _pseudo_angle(dx, dy):
+    """A monotone stand-in for atan2 in [0, 4): 0 along +x, 1 along +y, 2 along -x, 3 along -y.
+
+    d(pseudo)/d(angle) lies in [1/2, 1]: an angular margin of m pseudo units is at least m radians.
+    """
+    p = dy / (abs(dx) + abs(dy))
+    if dx >= 0.0:
+        a = p if p >= 0.0 else 4.0 + p
+    else:
+        a = 2.0 - p
+    return a if a < 4.0 else a - 4.0
+
+
+@njit(**_JIT)
+def _bins(dx, dy):
+    """The cull's bins of direction (dx, dy) and of its reverse; dx, dy both nonzero.
+
+    The quadrant from the signs (exact), the bin within it from the pseudo-angle's fraction,
+    clamped to the quadrant: rounding can move a direction by an ulp, never across an axis.
+    """
+    q4 = NBINS // 4
+    ax, ay = abs(dx), abs(dy)
+    if dx > 0.0:
+        q, f = (0, ay / (ax + ay)) if dy > 0.0 else (3, ax / (ax + ay))
+    else:
+        q, f = (1, ax / (ax + ay)) if dy > 0.0 else (2, ay / (ax + ay))
+    k = min(int(f * q4), q4 - 1)
+    return q * q4 + k, ((q + 2) % 4) * q4 + k
+
+
+@njit(**_JIT)
+def _occlude(px, py, ci, ri, reach, rects, nx, ny, cell_start, cell_items, stamp, mark, sub, ang, dist, h):
+    """occlusion's work for one node over the obstacles within ``reach`` cells: fills ``sub``."""
+    width = 4.0 / (NBINS * NSUB)
+    nsub = NBINS * NSUB
+    for row in range(max(ri - reach, 0), min(ri + reach, ny - 1) + 1):
+        for col in range(max(ci - reach, 0), min(ci + reach, nx - 1) + 1):
+            cell = row * nx + col
+            for p in range(cell_start[cell], cell_start[cell + 1]):
+                q = cell_items[p]
+                if stamp[q] == mark:
+                    continue
+                stamp[q] = mark
+                r = rects[q]
+                if r[2] - r[0] < 4.0 * h or r[3] - r[1] < 4.0 * h:
+                    continue
+                if r[0] <= px <= r[2] and r[1] <= py <= r[3]:
+                    continue
+                far = 0.0
+                for k in range(4):
+                    cx = r[0] if k == 0 or k == 3 else r[2]
+                    cy = r[1] if k < 2 else r[3]
+                    ang[k] = _pseudo_angle(cx - px, cy - py)
+                    dist[k] = math.sqrt((cx - px) ** 2 + (cy - py) ** 2)
+                    far = max(far, dist[k])
+                if ang.max() - ang.min() > 2.0:  # the span crosses the +x direction: unwrap
+                    for k in range(4):
+                        if ang[k] < 2.0:
+                            ang[k] += 4.0
+                klo, khi = 0, 0
+                for k in range(4):
+                    if ang[k] < ang[klo]:
+                        klo = k
+                    if ang[k] > ang[khi]:
+                        khi = k
+                lo = ang[klo] + 2.0 * h / dist[klo]
+                hi = ang[khi] - 2.0 * h / dist[khi]
+                b0 = int(math.ceil(lo / width))
+                b1 = int(math.floor(hi / width))  # sub-bins b0 .. b1 - 1 lie inside [lo, hi]
+                for b in range(b0, b1):
+                    bb = b % nsub
+                    if far < sub[bb]:
+                        sub[bb] = far
+
+
+@njit(**_JIT)
+def occlusion(nodes, kind, rects, grid, cell_start, cell_items, rings, h):
+    """(N, NBINS): for each node and direction bin, a distance beyond which everything is hidden.
+
+    Only for directions off the axes (dx != 0 and dy != 0); axis-parallel pairs are always tested.
+
+    An obstacle R near the node (within some grid cells, not containing the node in its closed
+    extent, sides >= 4 h) hides a sub-bin if the sub-bin lies inside R's angular span shrunk at
+    each end by 2 h / (distance of that extreme corner) pseudo units: every line from the node in
+    that sub-bin then passes at least h from R's extreme corners, so its chord through R is at
+    least min(2 h, 4 h) -- far above CONTACT_TOLERANCE, rounding included. A point farther than R's
+    farthest corner in such a direction is behind the whole chord: the segment to it is blocked.
+    A bin's distance is the largest of its sub-bins'. This only skips pairs that the exact test
+    would block; it never decides a visible one.
+
+    Sub-bins of directions the node's tangent rule excludes (see :func:`visible_edges`: the open
+    quadrants I and III for kind 1, II and IV for kind 2) get 0. A node with a bin still open
+    looks again with twice the rings, up to MAX_RINGS.
+    """
+    n = nodes.shape[0]
+    gx, gy, cs = grid[0], grid[1], grid[2]
+    nx, ny = int(grid[3]), int(grid[4])
+    hidden = np.full((n, NBINS), np.inf)
+    stamp = np.zeros(rects.shape[0], np.int64)
+    ang = np.empty(4)
+    dist = np.empty(4)
+    q4 = NBINS * NSUB // 4
+    sub = np.empty(NBINS * NSUB)
+    mark = 0
+    for i in range(n):
+        px, py = nodes[i, 0], nodes[i, 1]
+        ci = min(max(int(math.floor((px - gx) / cs)), 0), nx - 1)
+        ri = min(max(int(math.floor((py - gy) / cs)), 0), ny - 1)
+        sub[:] = np.inf
+        # The quadrants the tangent rule excludes (_bins puts a direction in its exact quadrant).
+        if kind[i] == 1:
+            sub[:q4] = 0.0
+            sub[2 * q4:3 * q4] = 0.0
+        elif kind[i] == 2:
+            sub[q4:2 * q4] = 0.0
+            sub[3 * q4:] = 0.0
+        reach = rings
+        while True:
+            mark += 1
+            _occlude(px, py, ci, ri, reach, rects, nx, ny, cell_start, cell_items, stamp, mark,
+                     sub, ang, dist, h)
+            done = True
+            for b in range(NBINS):
+                v = sub[b * NSUB:(b + 1) * NSUB].max()
+                hidden[i, b] = v
+                if not v < np.inf:
+                    done = False
+            if done or reach >= MAX_RINGS or reach >= max(nx, ny):
+                break
+            reach *= 2
+    return hidden
+
+
+@njit(**_JIT)
+def _pair(i, j, nodes, kind, hidden, rects, slabs, outside, grid, cell_start, cell_items, stamp, mark, cand, tol):
+    """Whether pair (i, j) is an edge: tangent at both ends, not culled, not blocked."""
+    ax, ay = nodes[i, 0], nodes[i, 1]
+    bx, by = nodes[j, 0], nodes[j, 1]
+    dx, dy = bx - ax, by - ay
+    prod = dx * dy
+    ki, kj = kind[i], kind[j]
+    if not ((ki & 1 and prod <= 0.0) or (ki & 2 and prod >= 0.0)):
+        return False
+    if not ((kj & 1 and prod <= 0.0) or (kj & 2 and prod >= 0.0)):
+        return False
+    d2 = dx * dx + dy * dy
+    if dx != 0.0 and dy != 0.0:  # off the axes: the cull
+        bi, bj = _bins(dx, dy)
+        far = hidden[i, bi]
+        if d2 > far * far * (1.0 + 1e-9):
+            return False
+        far = hidden[j, bj]  # seen from j
+        if d2 > far * far * (1.0 + 1e-9):
+            return False
+    return not _blocked(ax, ay, bx, by, rects, slabs, outside[i] or outside[j],
+                        grid, cell_start, cell_items, stamp, mark, cand, tol)
+
+
+@njit(**_JIT)
+def visible_edges(nodes, kind, hidden, rects, slabs, outside, grid, cell_start, cell_items,
+                  node_start, node_items, xorder, xrange, yorder, yrange, tol):
     """All visible node pairs (i < j) that could be edges of a shortest path.
 
     ``kind[v]``: bit 1 if v is an (xmin, ymin) or (xmax, ymax) corner of some rectangle, bit 2 if
@@ -180,9 +345,16 @@ def visible_edges(nodes, kind, rects, slabs, outside, grid, cell_start, cell_ite
     bends at a corner only around an obstacle having that corner, and then both its segments are
     tangent to that obstacle there: along directions with dx*dy <= 0 (bit 1) or >= 0 (bit 2).
     Pairs failing that at either end are skipped before any visibility test.
+    ``hidden``: :func:`occlusion`'s distances; pairs hidden by it at either end are skipped too,
+    and a node that sees nothing beyond a distance R in any direction is paired only with the
+    nodes in the grid cells within R (``node_start``/``node_items``: the grid's cell -> nodes) off
+    its axes, and with the nodes of equal x or equal y (``xorder[xrange[v, 0]:xrange[v, 1]]``:
+    the nodes with v's x; ``y...`` likewise), which the cull does not cover.
     ``outside[v]``: v lies outside the closed box (then its segments are tested against the slabs).
     """
     n = nodes.shape[0]
+    gx, gy, cs = grid[0], grid[1], grid[2]
+    nx, ny = int(grid[3]), int(grid[4])
     stamp = np.zeros(rects.shape[0], np.int64)
     cand = np.empty(4096, np.int64)
     cap = 1024
@@ -191,28 +363,58 @@ def visible_edges(nodes, kind, rects, slabs, outside, grid, cell_start, cell_ite
     m = 0
     mark = 0
     for i in range(n):
-        ax, ay = nodes[i, 0], nodes[i, 1]
-        ki = kind[i]
-        for j in range(i + 1, n):
-            bx, by = nodes[j, 0], nodes[j, 1]
-            prod = (bx - ax) * (by - ay)
-            kj = kind[j]
-            if not ((ki & 1 and prod <= 0.0) or (ki & 2 and prod >= 0.0)):
-                continue
-            if not ((kj & 1 and prod <= 0.0) or (kj & 2 and prod >= 0.0)):
-                continue
-            mark += 1
-            if _blocked(ax, ay, bx, by, rects, slabs, outside[i] or outside[j],
-                        grid, cell_start, cell_items, stamp, mark, cand, tol):
-                continue
-            if m == cap:
-                cap *= 2
-                ni = np.empty(cap, np.int64)
-                nj = np.empty(cap, np.int64)
-                ni[:m] = ei[:m]
-                nj[:m] = ej[:m]
-                ei, ej = ni, nj
-            ei[m] = i
-            ej[m] = j
-            m += 1
+        reach = hidden[i].max()
+        if np.isfinite(reach) and reach * 2.0 < max(nx, ny) * cs:
+            ci = int(math.floor((nodes[i, 0] - gx) / cs))
+            ri = int(math.floor((nodes[i, 1] - gy) / cs))
+            k = int(math.ceil(reach / cs)) + 1
+            for row in range(max(ri - k, 0), min(ri + k, ny - 1) + 1):
+                for col in range(max(ci - k, 0), min(ci + k, nx - 1) + 1):
+                    cell = row * nx + col
+                    for p in range(node_start[cell], node_start[cell + 1]):
+                        j = node_items[p]
+                        if j <= i or nodes[j, 0] == nodes[i, 0] or nodes[j, 1] == nodes[i, 1]:
+                            continue
+                        mark += 1
+                        if _pair(i, j, nodes, kind, hidden, rects, slabs, outside, grid,
+                                 cell_start, cell_items, stamp, mark, cand, tol):
+                            if m == cap:
+                                ei, ej, cap = _grow(ei, ej, m)
+                            ei[m] = i
+                            ej[m] = j
+                            m += 1
+            for axis in range(2):
+                order, span = (xorder, xrange) if axis == 0 else (yorder, yrange)
+                for p in range(span[i, 0], span[i, 1]):
+                    j = order[p]
+                    if j <= i or (axis == 1 and nodes[j, 0] == nodes[i, 0]):
+                        continue  # (a node at the same point: with the x group)
+                    mark += 1
+                    if _pair(i, j, nodes, kind, hidden, rects, slabs, outside, grid,
+                             cell_start, cell_items, stamp, mark, cand, tol):
+                        if m == cap:
+                            ei, ej, cap = _grow(ei, ej, m)
+                        ei[m] = i
+                        ej[m] = j
+                        m += 1
+        else:
+            for j in range(i + 1, n):
+                mark += 1
+                if _pair(i, j, nodes, kind, hidden, rects, slabs, outside, grid,
+                         cell_start, cell_items, stamp, mark, cand, tol):
+                    if m == cap:
+                        ei, ej, cap = _grow(ei, ej, m)
+                    ei[m] = i
+                    ej[m] = j
+                    m += 1
     return ei[:m], ej[:m]
+
+
+@njit(**_JIT)
+def _grow(ei, ej, m):
+    cap = 2 * len(ei)
+    ni = np.empty(cap, np.int64)
+    nj = np.empty(cap, np.int64)
+    ni[:m] = ei[:m]
+    nj[:m] = ej[:m]
+    return ni, nj, cap

@@ -36,6 +36,8 @@ from .geometry import CONTACT_TOLERANCE
 
 __all__ = ["shortest_path", "visibility_nodes", "world_slabs"]
 
+OCCLUSION_RINGS = 2  # the occlusion cull looks at obstacles within this many grid cells of a node
+
 
 def world_slabs(box: np.ndarray, margin: float) -> np.ndarray:
     """The outside of the closed ``box`` as four rectangles overlapping at the corners: (4, 4)."""
@@ -117,6 +119,29 @@ def _grid(rects: np.ndarray, box: np.ndarray) -> tuple[np.ndarray, np.ndarray, n
     return np.array([x0, y0, cell, nx, ny], float), start, items[order]
 
 
+def _node_grid(nodes: np.ndarray, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """CSR cell -> nodes of the obstacle grid (nodes off the grid clamped to its border cells)."""
+    x0, y0, cell, nx, ny = grid
+    nx, ny = int(nx), int(ny)
+    cx = np.clip(np.floor((nodes[:, 0] - x0) / cell), 0, nx - 1).astype(np.int64)
+    cy = np.clip(np.floor((nodes[:, 1] - y0) / cell), 0, ny - 1).astype(np.int64)
+    cells = cy * nx + cx
+    start = np.zeros(nx * ny + 1, np.int64)
+    np.cumsum(np.bincount(cells, minlength=nx * ny), out=start[1:])
+    return start, np.argsort(cells, kind="stable").astype(np.int64)
+
+
+def _equal_coordinate_groups(nodes: np.ndarray, axis: int) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes sorted by one coordinate, and each node's range (start, stop) of equal ones in it."""
+    order = np.argsort(nodes[:, axis], kind="stable").astype(np.int64)
+    values = nodes[order, axis]
+    first = np.searchsorted(values, values, side="left")
+    last = np.searchsorted(values, values, side="right")
+    spans = np.empty((len(nodes), 2), np.int64)
+    spans[order, 0], spans[order, 1] = first, last
+    return order, spans
+
+
 def shortest_path(rects, box, start, goal) -> tuple[float, np.ndarray]:
     """The exact shortest collision-free path from ``start`` to ``goal``.
 
@@ -137,8 +162,13 @@ def shortest_path(rects, box, start, goal) -> tuple[float, np.ndarray]:
     slabs = world_slabs(box, 2.0 * extent + 1.0)
     outside = np.any((nodes < box[:2]) | (nodes > box[2:]), axis=1)
     grid, cell_start, cell_items = _grid(rects, box)
+    nodes = np.ascontiguousarray(nodes)
+    hidden = kernels.occlusion(nodes, kind, rects, grid, cell_start, cell_items, OCCLUSION_RINGS,
+                               max(1e-6, 1e-9 * extent))
+    node_start, node_items = _node_grid(nodes, grid)
     i, j = kernels.visible_edges(
-        np.ascontiguousarray(nodes), kind, rects, slabs, outside, grid, cell_start, cell_items,
+        nodes, kind, hidden, rects, slabs, outside, grid, cell_start, cell_items,
+        node_start, node_items, *_equal_coordinate_groups(nodes, 0), *_equal_coordinate_groups(nodes, 1),
         CONTACT_TOLERANCE,
     )
     weights = np.linalg.norm(nodes[i] - nodes[j], axis=1)
