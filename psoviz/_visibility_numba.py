@@ -208,13 +208,28 @@ def _bins(dx, dy):
 
 
 @njit(**_JIT)
-def _occlude(px, py, ci, ri, reach, rects, nx, ny, cell_start, cell_items, stamp, mark, sub, ang, dist, h):
-    """occlusion's work for one node over the obstacles within ``reach`` cells: fills ``sub``."""
+def _occlude(px, py, ci, ri, reach, prev, rects, grid, cell_start, cell_items, stamp, mark, sub, ang,
+             dist, h, row_hidden):
+    """occlusion's work for one node over the obstacles within ``reach`` cells: fills ``sub``.
+
+    ``prev`` >= 0: the cells within ``prev`` are done, and of the others only those towards a bin
+    still open (``row_hidden`` inf) are looked at.
+    """
+    gx, gy, cs = grid[0], grid[1], grid[2]
+    nx, ny = int(grid[3]), int(grid[4])
     width = 4.0 / (NBINS * NSUB)
     nsub = NBINS * NSUB
     for row in range(max(ri - reach, 0), min(ri + reach, ny - 1) + 1):
         for col in range(max(ci - reach, 0), min(ci + reach, nx - 1) + 1):
             cell = row * nx + col
+            if cell_start[cell] == cell_start[cell + 1]:
+                continue
+            if prev >= 0:
+                if abs(row - ri) <= prev and abs(col - ci) <= prev:
+                    continue
+                if _cell_hidden(px, py, gx + col * cs, gy + row * cs, gx + (col + 1) * cs,
+                                gy + (row + 1) * cs, row_hidden):
+                    continue
             for p in range(cell_start[cell], cell_start[cell + 1]):
                 q = cell_items[p]
                 if stamp[q] == mark:
@@ -253,7 +268,60 @@ def _occlude(px, py, ci, ri, reach, rects, nx, ny, cell_start, cell_items, stamp
 
 
 @njit(**_JIT)
-def occlusion(nodes, kind, rects, grid, cell_start, cell_items, rings, h):
+def _direction(a):
+    """A direction (unnormalized) of pseudo-angle a in [0, 4]."""
+    q = min(int(a), 3)
+    f = a - q
+    if q == 0:
+        return 1.0 - f, f
+    if q == 1:
+        return -f, 1.0 - f
+    if q == 2:
+        return f - 1.0, -f
+    return f, f - 1.0
+
+
+@njit(**_JIT)
+def _exit(px, py, ux, uy, box):
+    """Distance from p, inside the closed box, to the box's boundary along direction u."""
+    t = np.inf
+    if ux > 0.0:
+        t = min(t, (box[2] - px) / ux)
+    elif ux < 0.0:
+        t = min(t, (box[0] - px) / ux)
+    if uy > 0.0:
+        t = min(t, (box[3] - py) / uy)
+    elif uy < 0.0:
+        t = min(t, (box[1] - py) / uy)
+    return max(t, 0.0) * math.sqrt(ux * ux + uy * uy)
+
+
+@njit(**_JIT)
+def _box_reach(px, py, box, b):
+    """The farthest point of the closed box from p within bin b's directions (p in the box).
+
+    Along one side the distance is convex in the angle, so its maximum over the bin is at the
+    bin's ends or at a box corner's direction inside it.
+    """
+    width = 4.0 / NBINS
+    lo, hi = b * width, (b + 1) * width
+    ux, uy = _direction(lo)
+    far = _exit(px, py, ux, uy, box)
+    ux, uy = _direction(hi)
+    far = max(far, _exit(px, py, ux, uy, box))
+    for k in range(4):
+        cx = box[0] if k == 0 or k == 3 else box[2]
+        cy = box[1] if k < 2 else box[3]
+        if cx == px and cy == py:
+            continue
+        a = _pseudo_angle(cx - px, cy - py)
+        if lo - 1e-12 <= a <= hi + 1e-12 or (b == 0 and a >= 4.0 - 1e-12):
+            far = max(far, math.sqrt((cx - px) ** 2 + (cy - py) ** 2))
+    return far
+
+
+@njit(**_JIT)
+def occlusion(nodes, kind, rects, grid, cell_start, cell_items, rings, h, box, in_box):
     """(N, NBINS): for each node and direction bin, a distance beyond which everything is hidden.
 
     Only for directions off the axes (dx != 0 and dy != 0); axis-parallel pairs are always tested.
@@ -270,6 +338,9 @@ def occlusion(nodes, kind, rects, grid, cell_start, cell_items, rings, h):
     Sub-bins of directions the node's tangent rule excludes (see :func:`visible_edges`: the open
     quadrants I and III for kind 1, II and IV for kind 2) get 0. A node with a bin still open
     looks again with twice the rings, up to MAX_RINGS.
+
+    ``in_box``: all nodes lie in the closed ``box``; then no node lies beyond the box's boundary,
+    and a bin's distance is at most the farthest boundary point in it (times 1 + 1e-9).
     """
     n = nodes.shape[0]
     gx, gy, cs = grid[0], grid[1], grid[2]
@@ -293,11 +364,11 @@ def occlusion(nodes, kind, rects, grid, cell_start, cell_items, rings, h):
         elif kind[i] == 2:
             sub[q4:2 * q4] = 0.0
             sub[3 * q4:] = 0.0
-        reach = rings
+        reach, prev = rings, -1
         while True:
             mark += 1
-            _occlude(px, py, ci, ri, reach, rects, nx, ny, cell_start, cell_items, stamp, mark,
-                     sub, ang, dist, h)
+            _occlude(px, py, ci, ri, reach, prev, rects, grid, cell_start, cell_items, stamp, mark,
+                     sub, ang, dist, h, hidden[i])
             done = True
             for b in range(NBINS):
                 v = sub[b * NSUB:(b + 1) * NSUB].max()
@@ -306,7 +377,12 @@ def occlusion(nodes, kind, rects, grid, cell_start, cell_items, rings, h):
                     done = False
             if done or reach >= MAX_RINGS or reach >= max(nx, ny):
                 break
-            reach *= 2
+            reach, prev = 2 * reach, reach
+        if in_box:
+            for b in range(NBINS):
+                v = _box_reach(px, py, box, b) * (1.0 + 1e-9) + 1e-9 * cs
+                if v < hidden[i, b]:
+                    hidden[i, b] = v
     return hidden
 
 
@@ -336,8 +412,37 @@ def _pair(i, j, nodes, kind, hidden, rects, slabs, outside, grid, cell_start, ce
 
 
 @njit(**_JIT)
+def _cell_hidden(px, py, x0, y0, x1, y1, row):
+    """Whether every point of the closed cell [x0, x1] x [y0, y1] off p's axes lies beyond p's
+    cull distance ``row[bin]`` in its direction (so no node in it can be an edge of p's)."""
+    dx = max(x0 - px, 0.0, px - x1)
+    dy = max(y0 - py, 0.0, py - y1)
+    near2 = dx * dx + dy * dy
+    if near2 == 0.0 or (px >= x0 and px <= x1) or (py >= y0 and py <= y1):
+        return False  # p's own row or column of cells: the span may reach 180 degrees
+    lo, hi = 4.0, 0.0
+    for k in range(4):
+        a = _pseudo_angle((x0 if k == 0 or k == 3 else x1) - px, (y0 if k < 2 else y1) - py)
+        lo, hi = min(lo, a), max(hi, a)
+    if hi - lo > 2.0:  # across +x: the corners' angles either side of 0
+        lo2, hi2 = 4.0, 0.0
+        for k in range(4):
+            a = _pseudo_angle((x0 if k == 0 or k == 3 else x1) - px, (y0 if k < 2 else y1) - py)
+            if a < 2.0:
+                a += 4.0
+            lo2, hi2 = min(lo2, a), max(hi2, a)
+        lo, hi = lo2, hi2
+    # One more bin at either end: rounding can put a direction in a neighbouring bin.
+    for b in range(int(math.floor(lo * (NBINS / 4.0))) - 1, int(math.floor(hi * (NBINS / 4.0))) + 2):
+        far = row[b % NBINS]
+        if not near2 > far * far * (1.0 + 1e-9):
+            return False
+    return True
+
+
+@njit(**_JIT)
 def visible_edges(nodes, kind, hidden, rects, slabs, outside, grid, cell_start, cell_items,
-                  node_start, node_items, xorder, xrange, yorder, yrange, tol):
+                  node_start, node_items, xorder, xrange, yorder, yrange, in_box, tol):
     """All visible node pairs (i < j) that could be edges of a shortest path.
 
     ``kind[v]``: bit 1 if v is an (xmin, ymin) or (xmax, ymax) corner of some rectangle, bit 2 if
@@ -371,6 +476,11 @@ def visible_edges(nodes, kind, hidden, rects, slabs, outside, grid, cell_start, 
             for row in range(max(ri - k, 0), min(ri + k, ny - 1) + 1):
                 for col in range(max(ci - k, 0), min(ci + k, nx - 1) + 1):
                     cell = row * nx + col
+                    if node_start[cell] == node_start[cell + 1]:
+                        continue
+                    if in_box and _cell_hidden(nodes[i, 0], nodes[i, 1], gx + col * cs, gy + row * cs,
+                                               gx + (col + 1) * cs, gy + (row + 1) * cs, hidden[i]):
+                        continue
                     for p in range(node_start[cell], node_start[cell + 1]):
                         j = node_items[p]
                         if j <= i or nodes[j, 0] == nodes[i, 0] or nodes[j, 1] == nodes[i, 1]:

@@ -34,7 +34,7 @@ import numpy as np
 
 from .geometry import CONTACT_TOLERANCE
 
-__all__ = ["shortest_path", "visibility_nodes", "world_slabs"]
+__all__ = ["shortest_path", "visibility_graph", "visibility_nodes", "world_slabs"]
 
 OCCLUSION_RINGS = 2  # the occlusion cull looks at obstacles within this many grid cells of a node
 
@@ -142,6 +142,39 @@ def _equal_coordinate_groups(nodes: np.ndarray, axis: int) -> tuple[np.ndarray, 
     return order, spans
 
 
+def visibility_graph(rects, box, start, goal, cull: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The pruned visibility graph: nodes ``(N, 2)`` (0 start, 1 goal, then
+    :func:`visibility_nodes`' corners) and its edges ``i < j`` (two int arrays).
+
+    Edges: the visible pairs tangent at their corner ends (all that a shortest path can use).
+    ``cull=False`` tests every tangent pair instead of skipping the ones the occlusion cull
+    proves hidden: the same edges, slower (for tests).
+    """
+    from . import _visibility_numba as kernels  # numba: imported here, not with the module
+
+    rects = np.ascontiguousarray(np.asarray(rects, float).reshape(-1, 4))
+    box = np.asarray(box, float).reshape(4)
+    nodes, kind = visibility_nodes(rects, box, start, goal)
+    nodes = np.ascontiguousarray(nodes)
+    extent = np.abs(np.concatenate([rects.reshape(-1), box, nodes.reshape(-1)])).max()
+    slabs = world_slabs(box, 2.0 * extent + 1.0)
+    outside = np.any((nodes < box[:2]) | (nodes > box[2:]), axis=1)
+    in_box = bool(cull and not outside.any())
+    grid, cell_start, cell_items = _grid(rects, box)
+    if cull:
+        hidden = kernels.occlusion(nodes, kind, rects, grid, cell_start, cell_items, OCCLUSION_RINGS,
+                                   max(1e-6, 1e-9 * extent), box, in_box)
+    else:
+        hidden = np.full((len(nodes), kernels.NBINS), np.inf)
+    node_start, node_items = _node_grid(nodes, grid)
+    i, j = kernels.visible_edges(
+        nodes, kind, hidden, rects, slabs, outside, grid, cell_start, cell_items,
+        node_start, node_items, *_equal_coordinate_groups(nodes, 0), *_equal_coordinate_groups(nodes, 1),
+        in_box, CONTACT_TOLERANCE,
+    )
+    return nodes, i, j
+
+
 def shortest_path(rects, box, start, goal) -> tuple[float, np.ndarray]:
     """The exact shortest collision-free path from ``start`` to ``goal``.
 
@@ -153,24 +186,7 @@ def shortest_path(rects, box, start, goal) -> tuple[float, np.ndarray]:
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import dijkstra
 
-    from . import _visibility_numba as kernels  # numba: imported here, not with the module
-
-    rects = np.ascontiguousarray(np.asarray(rects, float).reshape(-1, 4))
-    box = np.asarray(box, float).reshape(4)
-    nodes, kind = visibility_nodes(rects, box, start, goal)
-    extent = np.abs(np.concatenate([rects.reshape(-1), box, nodes.reshape(-1)])).max()
-    slabs = world_slabs(box, 2.0 * extent + 1.0)
-    outside = np.any((nodes < box[:2]) | (nodes > box[2:]), axis=1)
-    grid, cell_start, cell_items = _grid(rects, box)
-    nodes = np.ascontiguousarray(nodes)
-    hidden = kernels.occlusion(nodes, kind, rects, grid, cell_start, cell_items, OCCLUSION_RINGS,
-                               max(1e-6, 1e-9 * extent))
-    node_start, node_items = _node_grid(nodes, grid)
-    i, j = kernels.visible_edges(
-        nodes, kind, hidden, rects, slabs, outside, grid, cell_start, cell_items,
-        node_start, node_items, *_equal_coordinate_groups(nodes, 0), *_equal_coordinate_groups(nodes, 1),
-        CONTACT_TOLERANCE,
-    )
+    nodes, i, j = visibility_graph(rects, box, start, goal)
     weights = np.linalg.norm(nodes[i] - nodes[j], axis=1)
     n = len(nodes)
     graph = coo_matrix((weights, (i, j)), shape=(n, n)).tocsr()

@@ -17,7 +17,7 @@ from shapely.ops import unary_union
 
 from psoviz import reference
 from psoviz.geometry import CONTACT_TOLERANCE, path_collision_length, polyline_length
-from psoviz.visibility import shortest_path
+from psoviz.visibility import shortest_path, visibility_graph
 
 TOLERANCE = 1e-9
 
@@ -164,6 +164,21 @@ def test_worlds_away_from_the_border_match_the_oracle_exactly():
         length, path = shortest_path(rects, box, (1.0, 1.0), (48.0, 48.0))
         assert same(length, oracle(rects, box, (1.0, 1.0), (48.0, 48.0)))
         _check_path(path, length, rects, box, (1.0, 1.0), (48.0, 48.0))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_occlusion_cull_keeps_every_edge(seed):
+    """Large cluttered worlds (too big for the oracle): with and without the cull, the same edges."""
+    rng = np.random.default_rng(seed)
+    m, side = 1200, 150.0
+    centres = rng.uniform(0, side, (m, 2))
+    sizes = rng.uniform(0.5, 5, (m, 2)) if seed != 1 else rng.integers(1, 4, (m, 2)).astype(float)
+    rects = np.concatenate([centres - sizes / 2, centres + sizes / 2], axis=1).round(seed)
+    box = np.array([0.0, 0.0, side, side])
+    _, i, j = visibility_graph(rects, box, (0.0, 0.0), (side, side))
+    _, i0, j0 = visibility_graph(rects, box, (0.0, 0.0), (side, side), cull=False)
+    assert len(i) > 1000
+    assert sorted(zip(i.tolist(), j.tolist())) == sorted(zip(i0.tolist(), j0.tolist()))
 
 
 def serpentine(n_walls: int = 4, size: float = 12.0):
