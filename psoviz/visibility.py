@@ -12,20 +12,28 @@ outside of the world as one more obstacle:
 * a segment is blocked when its length inside the open interiors (summed over obstacles), out of
   the box, or along a seam exceeds ``CONTACT_TOLERANCE``.
 
-How it scales (1,000 obstacles in well under a second, 10,000 in seconds rather than hours):
+How it scales (benchmarks/optimum_scaling.py: 1,000 random obstacles in ~0.4 s, 10,000 in ~5 s;
+the numpy oracle tests all node pairs against all obstacles, O(N^2 M)):
 
 * **tangent pruning**: a shortest path bends at a corner only around an obstacle having that
   corner, with both its segments tangent to it there. At an (xmin, ymin) or (xmax, ymax) corner
   that is a direction with dx*dy <= 0, at the other two dx*dy >= 0. A pair failing this at
   either end is dropped before any geometry: about three quarters of the pairs;
+* **an occlusion cull**: for each node, the obstacles near it hide angular bins beyond some
+  distance (with margins that make the chord through the obstacle >= 1e-6, far above the
+  tolerance). A node is paired only with the nodes in grid cells that some bin leaves in view,
+  plus the nodes of equal x or y (axis directions are never culled). This replaces the O(N^2)
+  pair enumeration by roughly O(N * visible neighbourhood);
 * **a uniform grid** of the obstacles: a pair's segment is tested only against the obstacles in
-  the cells it crosses, walked from one end and stopped at the first blocking one (in a cluttered
-  map, a few cells);
-* both in a numba kernel (:mod:`psoviz._visibility_numba`, imported on the first call, compiled
+  the cells it crosses, walked from one end and stopped at the first blocking one;
+* all in numba kernels (:mod:`psoviz._visibility_numba`, imported on the first call, compiled
   once per machine: ``cache=True``). The per-obstacle test is ``geometry.interior_length``'s
-  arithmetic operation for operation, so visibility decisions are bit-identical to the numpy code.
+  arithmetic operation for operation (also on the same node order), so the visibility decisions
+  are the numpy code's; the seam rule is ``geometry.seam_length``'s with the four slabs added.
 
-Still all O(N^2) pairs are enumerated (N corners): cheap per pair, but it is the bound.
+The cull only skips pairs the exact test would block (tests/test_visibility.py checks the edge
+sets with and without it); worst case (an open world where everything sees everything) it is all
+O(N^2) pairs, as before but compiled.
 """
 
 from __future__ import annotations

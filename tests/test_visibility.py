@@ -256,3 +256,14 @@ def test_importing_the_module_does_not_import_numba():
     code = "import sys, psoviz.visibility; print('numba' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_start_inside_an_obstacle_or_out_of_the_world_has_no_path_and_on_an_edge_has_one():
+    rects, box = np.array([[2.0, 2.0, 4.0, 4.0]]), np.array([0.0, 0.0, 10.0, 10.0])
+    assert shortest_path(rects, box, (3.0, 3.0), (9.0, 9.0))[0] == float("inf")
+    assert oracle(rects, box, (3.0, 3.0), (9.0, 9.0)) == float("inf")
+    assert shortest_path(rects, box, (-1.0, 5.0), (9.0, 9.0))[0] == float("inf")
+    assert oracle(rects, box, (-1.0, 5.0), (9.0, 9.0)) == float("inf")
+    length, path = shortest_path(rects, box, (3.0, 2.0), (9.0, 9.0))  # on the bottom edge
+    assert same(length, referee(rects, box, (3.0, 2.0), (9.0, 9.0)))
+    assert same(length, oracle(rects, box, (3.0, 2.0), (9.0, 9.0)))
