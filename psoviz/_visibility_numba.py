@@ -208,6 +208,30 @@ def _bins(dx, dy):
 
 
 @njit(**_JIT)
+def _occlude_from_inside(px, py, r, sub, h):
+    """An obstacle whose closed extent holds the node: the quadrants (exact, by the signs of dx
+    and dy, as :func:`_bins` assigns them) whose every direction enters its open interior at
+    once, with a chord of at least the node's distance to the sides it can leave through."""
+    q4 = NBINS * NSUB // 4
+    far = 0.0
+    for k in range(4):
+        cx = r[0] if k == 0 or k == 3 else r[2]
+        cy = r[1] if k < 2 else r[3]
+        far = max(far, math.sqrt((cx - px) ** 2 + (cy - py) ** 2))
+    # For each quadrant (dx, dy signs): entered at once iff the node is below the top (dy > 0 ...).
+    for q in range(4):
+        sx = 1.0 if q == 0 or q == 3 else -1.0
+        sy = 1.0 if q < 2 else -1.0
+        room_x = r[2] - px if sx > 0 else px - r[0]
+        room_y = r[3] - py if sy > 0 else py - r[1]
+        # Entered at once: room on both sides of travel; then the chord is at least min(room).
+        if room_x >= 4.0 * h and room_y >= 4.0 * h:
+            for b in range(q * q4, (q + 1) * q4):
+                if far < sub[b]:
+                    sub[b] = far
+
+
+@njit(**_JIT)
 def _occlude(px, py, ci, ri, reach, prev, rects, grid, cell_start, cell_items, stamp, mark, sub, ang,
              dist, h, row_hidden):
     """occlusion's work for one node over the obstacles within ``reach`` cells: fills ``sub``.
@@ -239,6 +263,7 @@ def _occlude(px, py, ci, ri, reach, prev, rects, grid, cell_start, cell_items, s
                 if r[2] - r[0] < 4.0 * h or r[3] - r[1] < 4.0 * h:
                     continue
                 if r[0] <= px <= r[2] and r[1] <= py <= r[3]:
+                    _occlude_from_inside(px, py, r, sub, h)
                     continue
                 far = 0.0
                 for k in range(4):
@@ -442,7 +467,7 @@ def _cell_hidden(px, py, x0, y0, x1, y1, row):
 
 @njit(**_JIT)
 def visible_edges(nodes, kind, hidden, rects, slabs, outside, grid, cell_start, cell_items,
-                  node_start, node_items, xorder, xrange, yorder, yrange, in_box, tol):
+                  node_start, node_items, axis_pairs, in_box, tol):
     """All visible node pairs (i < j) that could be edges of a shortest path.
 
     ``kind[v]``: bit 1 if v is an (xmin, ymin) or (xmax, ymax) corner of some rectangle, bit 2 if
@@ -453,8 +478,11 @@ def visible_edges(nodes, kind, hidden, rects, slabs, outside, grid, cell_start, 
     ``hidden``: :func:`occlusion`'s distances; pairs hidden by it at either end are skipped too,
     and a node that sees nothing beyond a distance R in any direction is paired only with the
     nodes in the grid cells within R (``node_start``/``node_items``: the grid's cell -> nodes) off
-    its axes, and with the nodes of equal x or equal y (``xorder[xrange[v, 0]:xrange[v, 1]]``:
-    the nodes with v's x; ``y...`` likewise), which the cull does not cover.
+    its axes. Along the axes (not culled), only ``axis_pairs`` are tested: each node with the
+    next node of equal x (by y) and of equal y (by x). That loses nothing: a free segment through
+    a node v splits at v into two free segments, both tangent at v (a line through a corner
+    avoids the obstacle's open quadrant both ways only if it is tangent), of the same total
+    length. (A collinear row of nodes along a free line was O(row^2) tests; on a lattice, most.)
     ``outside[v]``: v lies outside the closed box (then its segments are tested against the slabs).
     """
     n = nodes.shape[0]
@@ -493,22 +521,10 @@ def visible_edges(nodes, kind, hidden, rects, slabs, outside, grid, cell_start, 
                             ei[m] = i
                             ej[m] = j
                             m += 1
-            for axis in range(2):
-                order, span = (xorder, xrange) if axis == 0 else (yorder, yrange)
-                for p in range(span[i, 0], span[i, 1]):
-                    j = order[p]
-                    if j <= i or (axis == 1 and nodes[j, 0] == nodes[i, 0]):
-                        continue  # (a node at the same point: with the x group)
-                    mark += 1
-                    if _pair(i, j, nodes, kind, hidden, rects, slabs, outside, grid,
-                             cell_start, cell_items, stamp, mark, cand, tol):
-                        if m == cap:
-                            ei, ej, cap = _grow(ei, ej, m)
-                        ei[m] = i
-                        ej[m] = j
-                        m += 1
         else:
             for j in range(i + 1, n):
+                if nodes[j, 0] == nodes[i, 0] or nodes[j, 1] == nodes[i, 1]:
+                    continue
                 mark += 1
                 if _pair(i, j, nodes, kind, hidden, rects, slabs, outside, grid,
                          cell_start, cell_items, stamp, mark, cand, tol):
@@ -517,6 +533,16 @@ def visible_edges(nodes, kind, hidden, rects, slabs, outside, grid, cell_start, 
                     ei[m] = i
                     ej[m] = j
                     m += 1
+    for p in range(axis_pairs.shape[0]):
+        i, j = axis_pairs[p, 0], axis_pairs[p, 1]
+        mark += 1
+        if _pair(i, j, nodes, kind, hidden, rects, slabs, outside, grid,
+                 cell_start, cell_items, stamp, mark, cand, tol):
+            if m == cap:
+                ei, ej, cap = _grow(ei, ej, m)
+            ei[m] = i
+            ej[m] = j
+            m += 1
     return ei[:m], ej[:m]
 
 

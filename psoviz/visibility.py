@@ -96,8 +96,10 @@ def _strictly_inside(points: np.ndarray, rects: np.ndarray) -> np.ndarray:
     return inside
 
 
-def _grid(rects: np.ndarray, box: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A uniform grid over the box: (x0, y0, cell, nx, ny), CSR cell -> obstacles (closed extents)."""
+def _grid(rects: np.ndarray, box: np.ndarray, like: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A uniform grid over the box: (x0, y0, cell, nx, ny), CSR cell -> obstacles (closed extents).
+
+    ``like``: the cells of that grid instead of ones sized for these rectangles."""
     x0, y0, x1, y1 = (float(v) for v in box)
     w, h = max(x1 - x0, 1e-12), max(y1 - y0, 1e-12)
     m = max(len(rects), 1)
@@ -107,6 +109,8 @@ def _grid(rects: np.ndarray, box: np.ndarray) -> tuple[np.ndarray, np.ndarray, n
         cell = max(cell, 0.5 * typical) if typical > 0 else cell
     cell = max(cell, max(w, h) / 2048)
     nx, ny = int(np.ceil(w / cell)) or 1, int(np.ceil(h / cell)) or 1
+    if like is not None:
+        cell, nx, ny = float(like[2]), int(like[3]), int(like[4])
     cx0 = np.clip(np.floor((rects[:, 0] - x0) / cell), 0, nx - 1).astype(np.int64)
     cx1 = np.clip(np.floor((rects[:, 2] - x0) / cell), 0, nx - 1).astype(np.int64)
     cy0 = np.clip(np.floor((rects[:, 1] - y0) / cell), 0, ny - 1).astype(np.int64)
@@ -139,15 +143,51 @@ def _node_grid(nodes: np.ndarray, grid: np.ndarray) -> tuple[np.ndarray, np.ndar
     return start, np.argsort(cells, kind="stable").astype(np.int64)
 
 
-def _equal_coordinate_groups(nodes: np.ndarray, axis: int) -> tuple[np.ndarray, np.ndarray]:
-    """Nodes sorted by one coordinate, and each node's range (start, stop) of equal ones in it."""
-    order = np.argsort(nodes[:, axis], kind="stable").astype(np.int64)
-    values = nodes[order, axis]
-    first = np.searchsorted(values, values, side="left")
-    last = np.searchsorted(values, values, side="right")
-    spans = np.empty((len(nodes), 2), np.int64)
-    spans[order, 0], spans[order, 1] = first, last
-    return order, spans
+def _strips(rects: np.ndarray) -> np.ndarray:
+    """Occluders for the cull: the obstacles, plus the runs of obstacles touching or overlapping
+    end to end with the same y extent (merged along x) or the same x extent (along y).
+
+    A merged strip's interior lies in the union of the closed obstacles, so a line off the axes
+    crossing it runs inside their open interiors for its whole chord but finitely many points:
+    it hides what an obstacle would. On a lattice of unit cells this covers the directions
+    through the cells' shared corners, which no single cell can.
+    """
+    out = [rects]
+    for axis in (0, 1):
+        lo, hi = axis, axis + 2  # merged along this axis
+        other_lo, other_hi = 1 - axis, 3 - axis
+        order = np.lexsort((rects[:, lo], rects[:, other_hi], rects[:, other_lo]))
+        r = rects[order]
+        merged = []
+        current = None
+        for row in r:
+            if (current is not None and row[other_lo] == current[other_lo] and row[other_hi] == current[other_hi]
+                    and row[lo] <= current[hi]):
+                current[hi] = max(current[hi], row[hi])
+                count += 1
+            else:
+                if current is not None and count > 1:
+                    merged.append(current)
+                current, count = row.copy(), 1
+        if current is not None and count > 1:
+            merged.append(current)
+        if merged:
+            out.append(np.array(merged))
+    return np.ascontiguousarray(np.concatenate(out))
+
+
+def _axis_pairs(nodes: np.ndarray) -> np.ndarray:
+    """(K, 2) i < j: each node with the next node of equal x (in y order) and of equal y (in x
+    order); a node at the same point as another (start on a corner) is paired with it once."""
+    pairs = []
+    for axis in (0, 1):
+        order = np.lexsort((nodes[:, 1 - axis], nodes[:, axis]))
+        a, b = order[:-1], order[1:]
+        same = nodes[a, axis] == nodes[b, axis]
+        if axis == 1:
+            same &= nodes[a, 0] != nodes[b, 0]  # the same point: paired in the x pass
+        pairs.append(np.stack([np.minimum(a, b)[same], np.maximum(a, b)[same]], axis=1))
+    return np.ascontiguousarray(np.concatenate(pairs).astype(np.int64))
 
 
 def visibility_graph(rects, box, start, goal, cull: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -170,15 +210,16 @@ def visibility_graph(rects, box, start, goal, cull: bool = True) -> tuple[np.nda
     in_box = bool(cull and not outside.any())
     grid, cell_start, cell_items = _grid(rects, box)
     if cull:
-        hidden = kernels.occlusion(nodes, kind, rects, grid, cell_start, cell_items, OCCLUSION_RINGS,
+        occluders = _strips(rects)
+        ogrid, ocell_start, ocell_items = _grid(occluders, box, grid)
+        hidden = kernels.occlusion(nodes, kind, occluders, ogrid, ocell_start, ocell_items, OCCLUSION_RINGS,
                                    max(1e-6, 1e-9 * extent), box, in_box)
     else:
         hidden = np.full((len(nodes), kernels.NBINS), np.inf)
     node_start, node_items = _node_grid(nodes, grid)
     i, j = kernels.visible_edges(
         nodes, kind, hidden, rects, slabs, outside, grid, cell_start, cell_items,
-        node_start, node_items, *_equal_coordinate_groups(nodes, 0), *_equal_coordinate_groups(nodes, 1),
-        in_box, CONTACT_TOLERANCE,
+        node_start, node_items, _axis_pairs(nodes), in_box, CONTACT_TOLERANCE,
     )
     return nodes, i, j
 

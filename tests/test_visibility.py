@@ -181,6 +181,18 @@ def test_the_occlusion_cull_keeps_every_edge(seed):
     assert sorted(zip(i.tolist(), j.tolist())) == sorted(zip(i0.tolist(), j0.tolist()))
 
 
+def test_the_occlusion_cull_keeps_every_edge_on_a_lattice_of_unit_cells():
+    """Touching cells: nodes on other cells' edges, merged strips, collinear rows of nodes."""
+    rng = np.random.default_rng(5)
+    cells = np.argwhere(rng.random((30, 30)) < 0.3).astype(float)
+    rects = np.concatenate([cells, cells + 1], axis=1)
+    box = np.array([0.0, 0.0, 30.0, 30.0])
+    _, i, j = visibility_graph(rects, box, (0.5, 0.5), (29.5, 29.5))
+    _, i0, j0 = visibility_graph(rects, box, (0.5, 0.5), (29.5, 29.5), cull=False)
+    assert len(i) > 1000
+    assert sorted(zip(i.tolist(), j.tolist())) == sorted(zip(i0.tolist(), j0.tolist()))
+
+
 def serpentine(n_walls: int = 4, size: float = 12.0):
     """Walls flush with the left and right border in turn: a corridor winding up the world."""
     gap = size / (n_walls + 1)
