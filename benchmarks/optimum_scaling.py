@@ -32,12 +32,27 @@ from types import SimpleNamespace
 import numpy as np
 
 
-def world(obstacles: int):
+def world(obstacles: int, kind: str = "random"):
+    if kind == "sparse":  # small obstacles, ~1 % (1,000) to ~10 % (10,000) of the 200 x 200 world
+        rng = np.random.default_rng(obstacles)
+        centres = rng.uniform(0, 200.0, (obstacles, 2))
+        sizes = rng.uniform(0.2, 1.0, (obstacles, 2))
+        rects = np.concatenate([centres - sizes / 2, centres + sizes / 2], axis=1).round(1)
+        return _free_ends(rects, 200.0)
+    if kind == "lattice":  # unit cells, 30 % of a square world of integer side
+        side = float(np.ceil(np.sqrt(obstacles / 0.3)))
+        rng = np.random.default_rng(obstacles)
+        cells = np.argwhere(rng.random((int(side), int(side))) < 0.3).astype(float)
+        return _free_ends(np.concatenate([cells, cells + 1], axis=1), side)
     side = 200.0 if obstacles <= 1000 else float(np.ceil(200.0 * np.sqrt(obstacles / 1000)))
     rng = np.random.default_rng(obstacles)
     centres = rng.uniform(0, side, (obstacles, 2))
     sizes = rng.uniform(1, 6, (obstacles, 2))
     rects = np.concatenate([centres - sizes / 2, centres + sizes / 2], axis=1).round(1)
+    return _free_ends(rects, side)
+
+
+def _free_ends(rects, side):
     start, goal = (1.0, 1.0), (side - 1.0, side - 1.0)
     covers = lambda p: (rects[:, 0] <= p[0]) & (p[0] <= rects[:, 2]) & (rects[:, 1] <= p[1]) & (p[1] <= rects[:, 3])
     rects = rects[~covers(start) & ~covers(goal)]
@@ -48,13 +63,13 @@ def _peak_rss_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB
 
 
-def measure(obstacles: int, repeats: int, old: bool) -> dict:
+def measure(obstacles: int, repeats: int, old: bool, kind: str = "random") -> dict:
     """In this process: the timings of one size."""
     from psoviz import reference
     from psoviz.visibility import shortest_path
 
     shortest_path(np.array([[2.0, 2.0, 3.0, 3.0]]), np.array([0, 0, 5.0, 5.0]), (1, 1), (4, 4))
-    rects, box, start, goal = world(obstacles)
+    rects, box, start, goal = world(obstacles, kind)
     base = _peak_rss_mib()
     times = []
     for _ in range(repeats):
@@ -85,18 +100,21 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--one-off", type=int, default=1000, help="above this many obstacles: one run")
     parser.add_argument("--old-max", type=int, default=300, help="run the numpy oracle up to this size")
+    parser.add_argument("--world", choices=["random", "sparse", "lattice"], default="random",
+                        help="random (default, above), sparse: sides 0.2-1 in 200 x 200 (long sight "
+                        "lines, many visible pairs), lattice: unit cells at 30 %% (collinear corners)")
     parser.add_argument("--child", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child is not None:
         repeats = 1 if args.child > args.one_off else args.repeats
-        print(json.dumps(measure(args.child, repeats, args.child <= args.old_max)))
+        print(json.dumps(measure(args.child, repeats, args.child <= args.old_max, args.world)))
         return
     env = dict(os.environ, RERUN_TELEMETRY_ENABLED="false")
     print(f"{'obstacles':>9} {'world':>7} {'new s':>9} {'peak RSS':>9} {'old s':>8} {'|old-new|':>10} "
           f"{'flush':>5} {'optimum':>9} {'bends':>5}")
     for size in args.sizes:
         cmd = [sys.executable, __file__, "--child", str(size), "--repeats", str(args.repeats),
-               "--one-off", str(args.one_off), "--old-max", str(args.old_max)]
+               "--one-off", str(args.one_off), "--old-max", str(args.old_max), "--world", args.world]
         r = json.loads(subprocess.run(cmd, capture_output=True, text=True, check=True, env=env).stdout)
         mark = "*" if r["repeats"] == 1 else " "
         old = f"{r['old_s']:8.3f}" if "old_s" in r else f"{'-':>8}"

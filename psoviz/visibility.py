@@ -198,30 +198,42 @@ def visibility_graph(rects, box, start, goal, cull: bool = True) -> tuple[np.nda
     ``cull=False`` tests every tangent pair instead of skipping the ones the occlusion cull
     proves hidden: the same edges, slower (for tests).
     """
-    from . import _visibility_numba as kernels  # numba: imported here, not with the module
-
     rects = np.ascontiguousarray(np.asarray(rects, float).reshape(-1, 4))
     box = np.asarray(box, float).reshape(4)
     nodes, kind = visibility_nodes(rects, box, start, goal)
-    nodes = np.ascontiguousarray(nodes)
+    i, j = _edges(rects, box, np.ascontiguousarray(nodes), kind, cull)
+    return nodes, i, j
+
+
+def _prepare(rects: np.ndarray, box: np.ndarray, cull: bool) -> tuple:
+    """What the edge search needs of the obstacles alone (the same for every node set)."""
+    grid = _grid(rects, box)
+    if not cull:
+        return grid, None
+    occluders = _strips(rects)
+    return grid, (occluders, *_grid(occluders, box, grid[0]))
+
+
+def _edges(rects: np.ndarray, box: np.ndarray, nodes: np.ndarray, kind: np.ndarray, cull: bool, prepared=None):
+    from . import _visibility_numba as kernels  # numba: imported here, not with the module
+
+    (grid, cell_start, cell_items), occlusion = prepared or _prepare(rects, box, cull)
     extent = np.abs(np.concatenate([rects.reshape(-1), box, nodes.reshape(-1)])).max()
     slabs = world_slabs(box, 2.0 * extent + 1.0)
     outside = np.any((nodes < box[:2]) | (nodes > box[2:]), axis=1)
     in_box = bool(cull and not outside.any())
-    grid, cell_start, cell_items = _grid(rects, box)
     if cull:
-        occluders = _strips(rects)
-        ogrid, ocell_start, ocell_items = _grid(occluders, box, grid)
-        hidden = kernels.occlusion(nodes, kind, occluders, ogrid, ocell_start, ocell_items, OCCLUSION_RINGS,
-                                   max(1e-6, 1e-9 * extent), box, in_box)
+        hidden = kernels.occlusion(nodes, kind, *occlusion, OCCLUSION_RINGS, max(1e-6, 1e-9 * extent), box, in_box)
     else:
         hidden = np.full((len(nodes), kernels.NBINS), np.inf)
     node_start, node_items = _node_grid(nodes, grid)
-    i, j = kernels.visible_edges(
+    return kernels.visible_edges(
         nodes, kind, hidden, rects, slabs, outside, grid, cell_start, cell_items,
         node_start, node_items, _axis_pairs(nodes), in_box, CONTACT_TOLERANCE,
     )
-    return nodes, i, j
+
+
+ELLIPSE_SLACK = 1.05  # the first round's bound: 5 % over the straight line
 
 
 def shortest_path(rects, box, start, goal) -> tuple[float, np.ndarray]:
@@ -231,11 +243,38 @@ def shortest_path(rects, box, start, goal) -> tuple[float, np.ndarray]:
     clearance); ``box``: ``(4,)`` the region the path may use (``Scenario.free_box()``).
     Returns ``(length, path (P, 2))`` from start to goal; ``(inf, (0, 2) array)`` when the goal
     cannot be reached.
+
+    In rounds over the nodes of an ellipse: a path through node v is at least
+    |start - v| + |v - goal| long, so with a bound U on the optimum only the nodes with that sum
+    <= U matter. Round one takes U = 5 % over the straight line; if the subgraph's optimum L is
+    within U it is the optimum; if L > U, round two takes U = L (then exact); if no path was found,
+    U doubles, up to all nodes (an enclosed goal costs the full graph and the rounds before).
     """
+    rects = np.ascontiguousarray(np.asarray(rects, float).reshape(-1, 4))
+    box = np.asarray(box, float).reshape(4)
+    nodes, kind = visibility_nodes(rects, box, start, goal)
+    reach = np.linalg.norm(nodes - nodes[0], axis=1) + np.linalg.norm(nodes - nodes[1], axis=1)
+    bound = ELLIPSE_SLACK * reach[0]
+    prepared = _prepare(rects, box, True)
+    while True:
+        keep = reach <= bound * (1 + 1e-9) + 1e-12
+        keep[:2] = True
+        index = np.flatnonzero(keep)
+        edges = _edges(rects, box, np.ascontiguousarray(nodes[index]), kind[index], True, prepared)
+        length, path = _dijkstra(nodes[index], *edges)
+        if keep.all() or length <= bound:
+            return length, path
+        if np.isfinite(length):
+            bound = length
+        else:  # twice as far, and at least one more node
+            bound = max(2.0 * bound, float(reach[~keep].min()))
+
+
+def _dijkstra(nodes: np.ndarray, i: np.ndarray, j: np.ndarray) -> tuple[float, np.ndarray]:
+    """Dijkstra from node 0 to node 1 over undirected edges (i, j) of Euclidean length."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import dijkstra
 
-    nodes, i, j = visibility_graph(rects, box, start, goal)
     weights = np.linalg.norm(nodes[i] - nodes[j], axis=1)
     n = len(nodes)
     graph = coo_matrix((weights, (i, j)), shape=(n, n)).tocsr()
