@@ -12,8 +12,12 @@ outside of the world as one more obstacle:
 * a segment is blocked when its length inside the open interiors (summed over obstacles), out of
   the box, or along a seam exceeds ``CONTACT_TOLERANCE``.
 
-How it scales (benchmarks/optimum_scaling.py: 1,000 random obstacles in ~0.4 s, 10,000 in ~5 s;
+How it scales (benchmarks/optimum_scaling.py: 1,000 random obstacles in ~0.15 s, 10,000 in ~2 s;
 the numpy oracle tests all node pairs against all obstacles, O(N^2 M)):
+
+* **an ellipse round start and goal**: only nodes v with |start - v| + |v - goal| <= a bound on
+  the optimum can be on a shortest path; the bound is 5 % over the straight line first, then the
+  length found (see :func:`shortest_path`);
 
 * **tangent pruning**: a shortest path bends at a corner only around an obstacle having that
   corner, with both its segments tangent to it there. At an (xmin, ymin) or (xmax, ymax) corner
@@ -32,8 +36,9 @@ the numpy oracle tests all node pairs against all obstacles, O(N^2 M)):
   are the numpy code's; the seam rule is ``geometry.seam_length``'s with the four slabs added.
 
 The cull only skips pairs the exact test would block (tests/test_visibility.py checks the edge
-sets with and without it); worst case (an open world where everything sees everything) it is all
-O(N^2) pairs, as before but compiled.
+sets with and without it). Worst cases: an open world where everything in the ellipse sees
+everything (O(N^2) visible pairs, each walked), and an enclosed goal (the whole graph, after
+the rounds).
 """
 
 from __future__ import annotations
