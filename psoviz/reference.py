@@ -50,8 +50,29 @@ def _shortest(nodes: np.ndarray, i: np.ndarray, j: np.ndarray, weights: np.ndarr
     return Optimum(length=float(distances[1]), path=path, method=method)
 
 
+# From this many obstacles on, the compiled visibility graph (psoviz.visibility) is used. Below,
+# numpy's all-pairs test is cheaper than loading the compiled kernels in a new process (~0.8 s
+# from numba's cache): measured 0.2 s for 100 obstacles and 3.4 s for 300 in numpy, against
+# 0.01 s and 0.06 s compiled once loaded (benchmarks/optimum_scaling.py).
+COMPILED_FROM = 200
+
+
 def visibility_optimum(scenario: Scenario) -> Optimum:
     """The exact shortest collision-free path in the continuous world."""
+    rects = scenario.obstacle_bounds(inflated=True)
+    if len(rects) < COMPILED_FROM:
+        return numpy_visibility_optimum(scenario)
+    from .visibility import shortest_path
+
+    length, path = shortest_path(rects, scenario.free_box(), scenario.start, scenario.goal)
+    return Optimum(length=float(length), path=path, method="visibility graph")
+
+
+def numpy_visibility_optimum(scenario: Scenario) -> Optimum:
+    """:func:`visibility_optimum` by testing every pair of nodes against every obstacle, in numpy.
+
+    The test oracle of the compiled graph, and the faster one for small maps.
+    """
     rects = scenario.obstacle_bounds(inflated=True)
     box = scenario.free_box()
     corners = np.concatenate(

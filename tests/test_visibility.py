@@ -1,23 +1,21 @@
-"""The fast exact optimum (psoviz.visibility) against the numpy oracle and an independent referee.
+"""The compiled exact optimum (psoviz.visibility) against the numpy oracle and an independent referee.
 
-The oracle, ``reference.visibility_optimum``, lets a path run along the world border where an
-obstacle is flush with it (the border seam); wherever the two differ, the referee decides. The
-referee shares no code with psoviz: shapely for the forbidden region, networkx for Dijkstra.
+The oracle is the numpy visibility graph (``reference.numpy_visibility_optimum``); the referee
+(tests/referee.py) shares no code with psoviz: shapely for the forbidden region, networkx for
+Dijkstra.
 """
 
 from __future__ import annotations
 
 from types import SimpleNamespace
 
-import networkx as nx
 import numpy as np
 import pytest
-import shapely
-from shapely.ops import unary_union
 
 from psoviz import reference
 from psoviz.geometry import CONTACT_TOLERANCE, path_collision_length, polyline_length
 from psoviz.visibility import shortest_path, visibility_graph
+from referee import visibility_optimum as referee_optimum
 
 TOLERANCE = 1e-9
 
@@ -28,65 +26,11 @@ def oracle(rects, box, start, goal) -> float:
         obstacle_bounds=lambda inflated=True: np.asarray(rects, float).reshape(-1, 4),
         free_box=lambda: np.asarray(box, float), start=tuple(start), goal=tuple(goal),
     )
-    return reference.visibility_optimum(scenario).length
+    return reference.numpy_visibility_optimum(scenario).length
 
 
 def referee(rects, box, start, goal) -> float:
-    """The shortest path by shapely + networkx, from the definition.
-
-    Forbidden region F = union of the closed obstacles and of the outside of the world (a big box
-    minus the world box). Free space is the complement of F's *interior*: touching an edge or a
-    corner is free; a seam between two touching obstacles, or between an obstacle and the outside,
-    is in F's interior (the union dissolves it) and so is not.
-
-    A segment is allowed iff its length inside interior(F) is <= 1e-9. Measured exactly for these
-    axis-aligned layouts: the segment is cut at every vertical line x = (an obstacle's or the
-    world's x) and every horizontal line y = (... y). Each piece then lies inside one open cell of
-    that grid, or (an axis-parallel segment) inside one open edge of it, and whether a point lies in
-    interior(F) is the same all along such a piece; so the piece's midpoint, tested with
-    ``contains`` (true only for interior points, not for the boundary), decides for the whole
-    piece. (``segment.intersection(F).length`` would not do: it counts running along F's
-    boundary, which is allowed.)
-
-    Nodes: start, goal and every obstacle corner (corners inside obstacles or outside the world
-    get no allowed edges anyway).
-    """
-    rects = np.asarray(rects, float).reshape(-1, 4)
-    x0, y0, x1, y1 = (float(v) for v in box)
-    big = 10.0 * (abs(np.concatenate([rects.reshape(-1), [x0, y0, x1, y1]])).max() + 1.0)
-    outside = shapely.box(-big, -big, big, big).difference(shapely.box(x0, y0, x1, y1))
-    forbidden = unary_union([shapely.box(*r) for r in rects] + [outside])
-    shapely.prepare(forbidden)
-    xs = np.unique(np.concatenate([rects[:, [0, 2]].reshape(-1), [x0, x1]]))
-    ys = np.unique(np.concatenate([rects[:, [1, 3]].reshape(-1), [y0, y1]]))
-    corners = np.concatenate([rects[:, [0, 1]], rects[:, [2, 1]], rects[:, [2, 3]], rects[:, [0, 3]]])
-    nodes = np.concatenate([[start, goal], corners]).astype(float)
-    graph = nx.Graph()
-    graph.add_nodes_from(range(len(nodes)))
-    for i in range(len(nodes)):
-        for j in range(i + 1, len(nodes)):
-            a, b = nodes[i], nodes[j]
-            d = b - a
-            cuts = [0.0, 1.0]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                for axis, lines in ((0, xs), (1, ys)):
-                    if d[axis] != 0:
-                        t = (lines - a[axis]) / d[axis]
-                        cuts.extend(t[(t > 0) & (t < 1)].tolist())
-            t = np.unique(cuts)
-            mid = (t[1:] + t[:-1]) / 2
-            px, py = a[0] + mid * d[0], a[1] + mid * d[1]
-            if d[0] == 0:
-                px = np.full_like(mid, a[0])  # exactly on its line, not a rounding away
-            if d[1] == 0:
-                py = np.full_like(mid, a[1])
-            inside = shapely.contains_xy(forbidden, px, py)
-            if np.diff(t)[inside].sum() * np.hypot(*d) <= TOLERANCE:
-                graph.add_edge(i, j, weight=float(np.hypot(*d)))
-    try:
-        return float(nx.dijkstra_path_length(graph, 0, 1))
-    except nx.NetworkXNoPath:
-        return float("inf")
+    return referee_optimum(start, goal, np.asarray(rects, float).reshape(-1, 4), np.asarray(box, float))
 
 
 def same(a: float, b: float) -> bool:
@@ -120,29 +64,18 @@ def random_world(rng: np.random.Generator, style: str):
 
 
 @pytest.mark.parametrize("style", ["integer", "fraction", "walls"])
-def test_random_worlds_agree_with_the_referee_and_with_the_oracle_but_for_border_seams(style):
+def test_random_worlds_agree_with_the_referee_and_with_the_oracle(style):
     rng = np.random.default_rng({"integer": 1, "fraction": 2, "walls": 3}[style])
-    differ = 0
     for _ in range(25):
         rects, box, start, goal = random_world(rng, style)
         length, path = shortest_path(rects, box, start, goal)
         truth = referee(rects, box, start, goal)
         assert same(length, truth), (rects.tolist(), length, truth)
-        old = oracle(rects, box, start, goal)
-        if not same(length, old):
-            # The oracle is wrong only by leaking along the border: shorter, never longer.
-            differ += 1
-            assert old < length
-            assert _touches_border(rects, box)
+        assert same(length, oracle(rects, box, start, goal)), rects.tolist()
         if np.isfinite(length):
             _check_path(path, length, rects, box, start, goal)
         else:
             assert path.shape == (0, 2)
-    assert differ < 25
-
-
-def _touches_border(rects, box) -> bool:
-    return bool(np.any((rects[:, 0] <= box[0]) | (rects[:, 1] <= box[1]) | (rects[:, 2] >= box[2]) | (rects[:, 3] >= box[3])))
 
 
 def _check_path(path, length, rects, box, start, goal):
@@ -209,10 +142,8 @@ def serpentine(n_walls: int = 4, size: float = 12.0):
 def test_the_serpentine_is_walked_through_not_leaked_along_the_border():
     rects, box, start, goal = serpentine()
     length, path = shortest_path(rects, box, start, goal)
-    truth = referee(rects, box, start, goal)
-    leaking = oracle(rects, box, start, goal)
-    assert same(length, truth)
-    assert leaking < length - 1.0  # the old answer runs up x = 0 through the walls' ends
+    assert same(length, referee(rects, box, start, goal))
+    assert same(length, oracle(rects, box, start, goal))  # (which leaked up x = 0 before it was fixed)
     # The true path rounds every wall at its free end: x = 9 for the left walls, 3 for the right.
     for wall in rects:
         end = wall[2] if wall[0] == box[0] else wall[0]
@@ -237,11 +168,11 @@ def test_an_enclosed_goal_has_no_path():
     length, path = shortest_path(ring, box, (1.0, 1.0), (6.0, 6.0))
     assert length == float("inf") and path.shape == (0, 2)
     assert referee(ring, box, (1.0, 1.0), (6.0, 6.0)) == float("inf")
-    # Enclosed by the border and a wall flush at both ends: the oracle leaks along x = 0.
+    # Enclosed by the border and a wall flush at both ends: no way round along x = 0.
     wall = np.array([[0.0, 6.0, 12.0, 7.0]])
     assert shortest_path(wall, box, (1.0, 1.0), (1.0, 11.0))[0] == float("inf")
     assert referee(wall, box, (1.0, 1.0), (1.0, 11.0)) == float("inf")
-    assert np.isfinite(oracle(wall, box, (1.0, 1.0), (1.0, 11.0)))
+    assert oracle(wall, box, (1.0, 1.0), (1.0, 11.0)) == float("inf")
 
 
 def test_a_seam_between_touching_obstacles_is_not_a_way_through():
