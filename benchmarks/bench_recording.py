@@ -224,7 +224,9 @@ def report(title: str, particles: int, results: dict[str, dict], warm: dict, lar
     for variant, r in results.items():
         cells = particles * (r["iterations"] + 1)  # particle-iterations, iteration 0 included
         rrd, mcap = r["files"].get("rrd"), r["files"].get("mcap")
-        per = lambda size: f"{size / cells:.0f}" if size else "-"  # noqa: E731
+        def per(size, cells=cells):
+            return f"{size / cells:.0f}" if size else "-"
+
         total = sum(r["files"].values()) / 1e6
         print(f"  {variant:13s} {r['cpu']:8.3f} {r['cpu'] / bare['cpu']:7.2f} {r['wall']:8.3f}"
               f" {r['wall'] / bare['wall']:7.2f} {per(rrd):>9s} {per(mcap):>10s} {total:9.1f}"

@@ -54,7 +54,9 @@ def world(obstacles: int, kind: str = "random"):
 
 def _free_ends(rects, side):
     start, goal = (1.0, 1.0), (side - 1.0, side - 1.0)
-    covers = lambda p: (rects[:, 0] <= p[0]) & (p[0] <= rects[:, 2]) & (rects[:, 1] <= p[1]) & (p[1] <= rects[:, 3])
+    def covers(p):
+        return (rects[:, 0] <= p[0]) & (p[0] <= rects[:, 2]) & (rects[:, 1] <= p[1]) & (p[1] <= rects[:, 3])
+
     rects = rects[~covers(start) & ~covers(goal)]
     return rects, np.array([0.0, 0.0, side, side]), start, goal
 

@@ -116,7 +116,7 @@ def main() -> None:
             ours.append((r.seconds / (r.iterations + 1), r.path_length, r.collision_free))
             theirs.append(pyswarms_run(scenario, seed))
 
-        def gap(rows):
+        def gap(rows, optimum=optimum):
             return np.median([(length / optimum.length - 1) * 100 if free else np.inf for _, length, free in rows])
 
         our_speed = 1 / np.median([t for t, _, _ in ours])

@@ -17,7 +17,7 @@ import click
 
 from ._version import __version__
 from .errors import InputError, NoPathError, PsovizError
-from .outputs import file_stem, printable
+from .outputs import printable
 
 EXIT_INTERRUPTED = 130
 

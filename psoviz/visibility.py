@@ -164,7 +164,7 @@ def _strips(rects: np.ndarray) -> np.ndarray:
         order = np.lexsort((rects[:, lo], rects[:, other_hi], rects[:, other_lo]))
         r = rects[order]
         merged = []
-        current = None
+        current, count = None, 0
         for row in r:
             if (current is not None and row[other_lo] == current[other_lo] and row[other_hi] == current[other_hi]
                     and row[lo] <= current[hi]):

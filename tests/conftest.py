@@ -1,4 +1,4 @@
-"""Shared test setup: Rerun's analytics off, paths to the shipped scenarios."""
+"""Shared test setup: Rerun's analytics off (the one place that does it), the renderer fixture, the slow marker."""
 
 from __future__ import annotations
 
@@ -27,9 +27,7 @@ _rerun_analytics_off()
 os.environ.setdefault("RERUN_TELEMETRY_ENABLED", "false")
 os.environ.setdefault("RUST_LOG", "error")
 
-ROOT = Path(__file__).resolve().parent.parent
-SCENARIOS = ROOT / "scenarios"
-PAPER_SCENARIOS = ("no_obstacle", "one_obstacle", "two_obstacles", "three_obstacles")
+from helpers import SCENARIOS  # noqa: E402  (after the analytics are off: helpers imports psoviz)
 
 
 @pytest.fixture
@@ -52,3 +50,10 @@ def renderer() -> None:
         if os.environ.get("PSOVIZ_REQUIRE_RENDER") == "1":
             pytest.fail(f"PSOVIZ_REQUIRE_RENDER=1 but {exc}")
         pytest.skip(f"no headless renderer on this machine: {exc}")
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Every test that needs the headless viewer is slow (about a second a figure)."""
+    for item in items:
+        if "renderer" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.slow)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,7 +17,7 @@ from psoviz.geometry import CONTACT_TOLERANCE, path_collision_length, polyline_l
 from psoviz.grid import blocked_cells
 from psoviz.reference import grid_optimum
 
-SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+from helpers import SCENARIOS
 R2 = math.sqrt(2.0)
 
 

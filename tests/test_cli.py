@@ -12,7 +12,7 @@ from click.testing import CliRunner
 from psoviz import __version__
 from psoviz.cli import main
 
-from conftest import ROOT, SCENARIOS
+from helpers import ROOT, SCENARIOS
 
 FAST = ["--particles", "20", "--iterations", "15", "--no-rrd", "--no-mcap"]
 
@@ -96,6 +96,7 @@ def test_version_and_help():
         assert option in help_text
 
 
+@pytest.mark.slow
 def test_python_dash_m_psoviz_runs_as_a_real_process(tmp_path):
     proc = subprocess.run(
         [sys.executable, "-m", "psoviz", "run", str(SCENARIOS / "two_obstacles.yaml"), *FAST, "--json"],

@@ -16,7 +16,9 @@ from click.testing import CliRunner
 from psoviz.cli import main
 from psoviz.formats.info import recording_info
 
-from conftest import SCENARIOS
+from helpers import SCENARIOS
+
+pytestmark = pytest.mark.slow  # processes, the viewer or a cluster
 
 FAST = ["--particles", "15", "--iterations", "12"]
 

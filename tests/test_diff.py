@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 from dataclasses import replace
 from pathlib import Path
@@ -11,6 +12,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+import helpers
 import psoviz
 from psoviz.cli import main
 from psoviz.formats import diff_recordings
@@ -21,14 +23,11 @@ from psoviz.formats.rrd import schema as R
 from psoviz.formats.mcap.recorder import McapRecorder
 from psoviz.testing import assert_recordings_match, record_mcap
 
-ROOT = Path(__file__).resolve().parent.parent
 PARTICLES, ITERATIONS = 16, 40
 AT, PARTICLE, WAYPOINT, AXIS = 37, 12, 3, 1  # the one velocity element a test changes: velocities[12, 3, 1] at 37
 
 
-def small_scenario(**changes: Any) -> psoviz.Scenario:
-    return psoviz.load_scenario(ROOT / "scenarios" / "three_obstacles.yaml").with_pso(
-        particles=PARTICLES, iterations=ITERATIONS, **changes)
+small_scenario = functools.partial(helpers.small_scenario, PARTICLES, ITERATIONS)
 
 
 class Nudged:

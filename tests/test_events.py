@@ -7,7 +7,7 @@ import pickle
 from psoviz import load_scenario, plan
 from psoviz.events import LEVELS, Event, EventKind, Level
 
-from conftest import SCENARIOS
+from helpers import SCENARIOS
 
 
 def test_every_event_kind_has_one_level() -> None:

@@ -15,7 +15,7 @@ from psoviz.formats.info import recording_info
 from psoviz.formats.mcap.reader import mcap_info
 from psoviz.formats.rrd.reader import rrd_info
 
-from conftest import ROOT, SCENARIOS
+from helpers import ROOT, SCENARIOS
 
 PACKAGE = ROOT / "psoviz"
 

@@ -29,9 +29,11 @@ from psoviz.gallery import (
     table_row,
 )
 
-from conftest import PAPER_SCENARIOS, SCENARIOS
+from helpers import PAPER_SCENARIOS, SCENARIOS
 
 from PIL import Image
+
+pytestmark = pytest.mark.slow  # processes, the viewer or a cluster
 
 TINY = {"particles": 10, "iterations": 10}
 SIZE = (320, 200)

@@ -15,7 +15,7 @@ from psoviz.cli import main
 from psoviz.outputs import file_stem, printable
 from psoviz.formats.info import recording_info
 
-from conftest import SCENARIOS
+from helpers import SCENARIOS
 
 FAST = ["--particles", "15", "--iterations", "12"]
 
@@ -81,6 +81,7 @@ def test_an_absolute_name_writes_inside_out(tmp_path):
     assert len(list((tmp_path / "out").iterdir())) == 2
 
 
+@pytest.mark.slow
 def test_control_characters_in_a_name_reach_neither_file_names_nor_the_terminal(tmp_path):
     name = "evil\n\x1b]0;title\x07\x00"
     done = invoke("run", scenario_named(tmp_path, name), *FAST, "--out", tmp_path / "out", "--render")
@@ -121,6 +122,7 @@ def test_an_output_path_that_is_a_directory_is_refused_before_the_run(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["one_obstacle.rrd"]  # and no .mcap left beside it
 
 
+@pytest.mark.slow
 def test_two_runs_with_the_same_name_at_once_each_leave_whole_files(tmp_path):
     out = tmp_path / "out"
     env = dict(os.environ, RERUN_TELEMETRY_ENABLED="false")

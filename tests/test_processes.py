@@ -15,9 +15,9 @@ from click.testing import CliRunner
 
 from psoviz.cli import main
 
-from conftest import SCENARIOS
+from helpers import SCENARIOS
 
-pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")]
 
 
 @pytest.fixture(scope="module")

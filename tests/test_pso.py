@@ -14,7 +14,7 @@ from psoviz import load_scenario, parse_scenario, plan, pso
 from psoviz.cost import PathCost
 from psoviz.geometry import CONTACT_TOLERANCE, path_collision_length
 
-from conftest import SCENARIOS
+from helpers import SCENARIOS
 
 
 @st.composite

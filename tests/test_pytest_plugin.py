@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from conftest import SCENARIOS
+from helpers import SCENARIOS
 
 pytest_plugins = ["pytester"]
+pytestmark = pytest.mark.slow  # each case runs pytest in a process of its own
 
 TEST_FILE = """
 import psoviz

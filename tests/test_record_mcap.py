@@ -11,6 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import helpers
+from helpers import ROOT
 import psoviz
 from psoviz import interrupts
 from psoviz.errors import RecordingError
@@ -19,13 +21,11 @@ from psoviz.formats.mcap import schema as S
 from psoviz.formats.mcap.reader import iter_records, mcap_info, open_mcap, read_metadata, read_run
 from psoviz.formats.mcap.recorder import McapRecorder
 
-ROOT = Path(__file__).resolve().parent.parent
 PARTICLES, ITERATIONS = 20, 30
 
 
 def small_scenario(**changes) -> psoviz.Scenario:
-    settings = {"particles": PARTICLES, "iterations": ITERATIONS, **changes}
-    return psoviz.load_scenario(ROOT / "scenarios" / "three_obstacles.yaml").with_pso(**settings)
+    return helpers.small_scenario(**{"particles": PARTICLES, "iterations": ITERATIONS, **changes})
 
 
 @pytest.fixture(scope="module")

@@ -14,12 +14,14 @@ import pytest
 import datafusion  # noqa: F401  (reading .rrd back needs it; a missing one must fail, not skip)
 import rerun  # noqa: F401
 
-import psoviz  # noqa: E402
-from psoviz.cost import make_cost  # noqa: E402
-from psoviz.errors import InputError, RecordingError  # noqa: E402
-from psoviz.formats.rrd import schema  # noqa: E402
-from psoviz.formats.rrd.recorder import RerunRecorder, cost_height, recording_id  # noqa: E402
-from psoviz.formats.rrd.reader import (  # noqa: E402
+import helpers
+from helpers import ROOT
+import psoviz
+from psoviz.cost import make_cost
+from psoviz.errors import InputError, RecordingError
+from psoviz.formats.rrd import schema
+from psoviz.formats.rrd.recorder import RerunRecorder, cost_height, recording_id
+from psoviz.formats.rrd.reader import (
     gbest_cost_series,
     recorded_iterations,
     rrd_info,
@@ -29,7 +31,6 @@ from psoviz.formats.rrd.reader import (  # noqa: E402
     swarm_paths,
 )
 
-ROOT = Path(__file__).resolve().parent.parent
 RERUN_CLI = Path(sys.executable).with_name("rerun")
 # Rerun 0.41 has no variable that turns analytics off except CI (re_analytics checks `CI`);
 # RERUN_TELEMETRY_ENABLED only concerns OpenTelemetry tracing. Set both for the CLI we start.
@@ -37,8 +38,7 @@ CLI_ENV = {**os.environ, "CI": "1", "RERUN_TELEMETRY_ENABLED": "false", "RUST_LO
 
 
 def small_scenario(**changes):
-    settings = {"particles": 20, "iterations": 30, **changes}
-    return psoviz.load_scenario(ROOT / "scenarios" / "three_obstacles.yaml").with_pso(**settings)
+    return helpers.small_scenario(**{"particles": 20, "iterations": 30, **changes})
 
 
 def record(path: Path, scenario=None, **options):

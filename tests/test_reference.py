@@ -8,7 +8,7 @@ import pytest
 from psoviz import grid_optimum, load_scenario, parse_scenario, visibility_optimum
 from psoviz.geometry import CONTACT_TOLERANCE, path_collision_length, polyline_length
 
-from conftest import ROOT, SCENARIOS
+from helpers import ROOT, SCENARIOS
 
 EXACT = {"no_obstacle": 12.728, "one_obstacle": 12.816, "two_obstacles": 12.830, "three_obstacles": 12.845}
 GRID = {"no_obstacle": 12.728, "one_obstacle": 13.899, "two_obstacles": 13.899, "three_obstacles": 13.899}

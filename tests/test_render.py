@@ -36,7 +36,7 @@ from psoviz.render import (
 from PIL import Image
 from psoviz.formats.rrd import scene as rerun_scene, recorder as rerun_sink
 
-ROOT = Path(__file__).resolve().parents[1]
+from helpers import ROOT
 SIZE = (1600, 900)
 # The recorder's colours (RGB), as rerun_scene draws them.
 OBSTACLE = rerun_scene.OBSTACLE_RGB[:3]

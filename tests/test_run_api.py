@@ -10,7 +10,7 @@ import psoviz
 from psoviz.errors import InputError, NoPathError, UnreachableGoalError
 from psoviz.run import RecordingOptions, run_scenario
 
-from conftest import ROOT, SCENARIOS
+from helpers import ROOT, SCENARIOS
 
 
 def test_a_run_records_where_it_is_told_and_returns_the_files(tmp_path: Path) -> None:

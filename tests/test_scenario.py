@@ -10,7 +10,7 @@ import yaml
 from psoviz import ScenarioError, load_scenario
 from psoviz.scenario import PSOSettings
 
-from conftest import SCENARIOS
+from helpers import SCENARIOS
 
 VALID = {
     "name": "t",

@@ -6,7 +6,7 @@ import pytest
 
 from psoviz import load_scenario, plan
 
-from conftest import SCENARIOS
+from helpers import SCENARIOS
 
 
 @pytest.mark.parametrize("path", sorted(SCENARIOS.glob("*.yaml")), ids=lambda p: p.stem)

@@ -12,7 +12,9 @@ from psoviz import InputError, load_scenario
 from psoviz.cli import main
 from psoviz.sweep import make_jobs, parse_seeds, summarize, sweep
 
-from conftest import SCENARIOS
+from helpers import SCENARIOS
+
+pytestmark = pytest.mark.slow  # processes, the viewer or a cluster
 
 
 def jobs():

@@ -18,7 +18,9 @@ from click.testing import CliRunner
 
 from psoviz.cli import main
 
-from conftest import SCENARIOS
+from helpers import SCENARIOS
+
+pytestmark = pytest.mark.slow  # processes, the viewer or a cluster
 
 
 @pytest.fixture(scope="module")

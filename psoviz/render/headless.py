@@ -205,7 +205,7 @@ def check_renderer(timeout: float = 30.0) -> None:
                 png_size(bytes(process.client.take_screenshot()))
             except RenderError:
                 raise
-            except Exception as exc:  # noqa: BLE001
+            except Exception as exc:
                 raise process.failure(f"the headless Rerun viewer cannot take a screenshot: {exc}") from exc
         finally:
             process.close()

@@ -167,7 +167,7 @@ class Viewer:
         try:
             process.client.set_time(schema.TIMELINE, sequence=iteration, play_state="paused")
             return bytes(process.client.take_screenshot(self._view_id))
-        except Exception as exc:  # noqa: BLE001 - the client raises ConnectionError, RuntimeError...
+        except Exception as exc:
             raise process.failure(f"{self.recording}: screenshot at iteration {iteration} failed: {exc}") from exc
 
     def _stop_process(self) -> None:
@@ -195,7 +195,7 @@ class Viewer:
             process.check_alive()
             try:
                 state = process.client.get_state()
-            except Exception as exc:  # noqa: BLE001
+            except Exception as exc:
                 raise process.failure(f"{self.recording}: the viewer stopped answering: {exc}") from exc
             views = [v for v in state.views if v.name == name]
             if views and _has_iteration(state, self.info.last_iteration):
