@@ -366,7 +366,9 @@ def view(recording: Path, web: bool, port: int, grpc_port: int) -> None:
 
     if not recording.exists():
         raise InputError(f"{recording}: no such file")
-    format_of(recording)  # the viewer opens every format psoviz writes, and nothing else is offered it
+    # The viewer opens every format psoviz writes, and nothing else is offered it; a damaged
+    # file is refused here: the viewer would show what it could read of it, and say nothing.
+    format_of(recording).check(recording)
     from .rerun_binary import has_display, rerun_command
 
     if not web and not has_display():

@@ -262,7 +262,7 @@ def test_a_truncated_recording_raises_a_recording_error(recorded, tmp_path):
     path, _, _ = recorded
     cut = tmp_path / "cut.rrd"
     cut.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
-    with pytest.raises(RecordingError, match=r"cut\.rrd: not a readable Rerun recording"):
+    with pytest.raises(RecordingError, match=r"cut\.rrd: is damaged: cut short"):
         rrd_info(cut)
 
 

@@ -32,11 +32,12 @@ class Format:
     summary: Callable[[Path], dict[str, Any]]  # the facts ``psoviz info`` shows
     diff: Callable[..., DiffReport]  # (a, b, rtol=, atol=, strict=)
     renders: bool  # ``psoviz render`` draws it with the headless viewer
+    check: Callable[[Path], None]  # a RecordingError unless the file can be read whole
 
 
 FORMATS: dict[str, Format] = {
-    ".mcap": Format("mcap", "channels", mcap.summary, mcap.diff, renders=False),
-    ".rrd": Format("rrd", "entities", rrd.summary, rrd.diff, renders=True),
+    ".mcap": Format("mcap", "channels", mcap.summary, mcap.diff, renders=False, check=mcap.check),
+    ".rrd": Format("rrd", "entities", rrd.summary, rrd.diff, renders=True, check=rrd.check),
 }
 
 

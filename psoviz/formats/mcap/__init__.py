@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-__all__ = ["summary", "diff"]
+__all__ = ["check", "summary", "diff"]
 
 
 def summary(path: Path) -> dict[str, Any]:
@@ -32,3 +32,11 @@ def diff(a: Path, b: Path, **tolerances: Any) -> Any:
     from .diff import diff_mcap
 
     return diff_mcap(a, b, **tolerances)
+
+
+def check(path: Path) -> None:
+    """A RecordingError unless ``path`` is a whole psoviz MCAP whose every chunk passes its CRC."""
+    from .reader import McapRecording
+
+    with McapRecording(path) as recording:
+        recording.check_chunks()

@@ -36,6 +36,7 @@ __all__ = ["McapRecording", "Record", "iter_records", "mcap_info", "open_mcap", 
 
 _MAGIC = b"\x89MCAP0\r\n"
 _FOOTER_OPCODE = 0x02
+_CHUNK_OPCODE = 0x06
 _FOOTER_SIZE = 1 + 8 + 8 + 8 + 4  # opcode, length, summary_start, summary_offset_start, summary_crc
 
 
@@ -99,7 +100,7 @@ class McapRecording:
         except RecordingError:
             raise
         except Exception as exc:  # noqa: BLE001 - CRC mismatch, bad compression, cut-off chunk
-            raise RecordingError(f"{self.path}: corrupt MCAP data ({short_reason(exc)})") from None
+            raise RecordingError(f"{self.path}: the file is damaged ({short_reason(exc)})") from None
 
     def decode(self, topic: str, schema: Any, data: bytes) -> dict[str, Any]:
         """One message's fields as plain data and arrays (see :func:`~.decode.psoviz_layout`)."""
@@ -150,12 +151,37 @@ class McapRecording:
         counts = self.summary.statistics.channel_message_counts
         return {c.topic: int(counts.get(c.id, 0)) for c in sorted(self.summary.channels.values(), key=lambda c: c.id)}
 
+    def check_chunks(self) -> int:
+        """Decompress every chunk and check its CRC; the number of chunks, or a RecordingError.
+
+        ``info`` reads only the index and the first and last chunks, which cannot tell a
+        damaged chunk in the middle. Records are not parsed: about 0.1 s for 100 MB of lz4
+        chunks (see docs/recording-format.md).
+        """
+        from mcap.records import Chunk
+        from mcap.data_stream import ReadDataStream
+        from mcap.stream_reader import get_chunk_data_stream
+
+        chunks = sorted(self.summary.chunk_indexes if self.summary else (), key=lambda c: c.chunk_start_offset)
+        for number, index in enumerate(chunks, 1):
+            try:
+                self._file.seek(index.chunk_start_offset)
+                opcode, length = struct.unpack("<BQ", self._file.read(9))
+                if opcode != _CHUNK_OPCODE or length + 9 != index.chunk_length:
+                    raise ValueError("no chunk record where the index points")
+                get_chunk_data_stream(Chunk.read(ReadDataStream(self._file)), validate_crc=True)
+            except Exception as exc:  # noqa: BLE001 - CRC mismatch, bad compression, cut-off record
+                raise RecordingError(f"{self.path}: the file is damaged: chunk {number} of {len(chunks)} "
+                                     f"(at byte {index.chunk_start_offset}): {short_reason(exc)}") from None
+        return len(chunks)
+
     def verify(self) -> int:
         """Read and check every chunk (CRCs, decompression, decoding); the number of messages."""
         return sum(1 for _ in self.records())
 
     def info(self) -> dict[str, Any]:
-        """What ``psoviz info`` shows; see :func:`mcap_info`."""
+        """What ``psoviz info`` shows; see :func:`mcap_info`. Every chunk is checked first."""
+        self.check_chunks()
         run = self.run()
         meta = self.metadata()
         final = self.final_summary()
@@ -233,7 +259,8 @@ def mcap_info(path: str | os.PathLike[str]) -> dict[str, Any]:
     """A recording at a glance: scenario, seed, particles, iterations recorded, final gbest cost
     and path length, complete or interrupted, channels with message counts, file size.
 
-    Reads the index, the first and the last chunk only; :meth:`McapRecording.verify` reads all.
+    Checks every chunk's CRC (:meth:`McapRecording.check_chunks`), then reads the index and the
+    first and last chunks; :meth:`McapRecording.verify` also decodes every message.
     """
     with McapRecording(path) as recording:
         return recording.info()

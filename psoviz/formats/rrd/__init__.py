@@ -11,7 +11,7 @@ from typing import Any
 
 from ...errors import RecordingError
 
-__all__ = ["summary", "diff"]
+__all__ = ["check", "summary", "diff"]
 
 
 def summary(path: Path) -> dict[str, Any]:
@@ -34,3 +34,10 @@ def diff(a: Path, b: Path, **tolerances: Any) -> Any:
     from .diff import diff_rrd
 
     return diff_rrd(a, b, **tolerances)
+
+
+def check(path: Path) -> None:
+    """A RecordingError unless ``path`` is one whole Rerun stream (:mod:`.framing`)."""
+    from .reader import checked_framing
+
+    checked_framing(path)

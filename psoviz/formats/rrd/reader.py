@@ -15,6 +15,7 @@ from __future__ import annotations
 import os
 import re
 import warnings
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -23,8 +24,10 @@ import numpy as np
 from ...errors import RecordingError
 from ..failures import failure, first_line
 from . import schema
+from .framing import Framing, check_framing
 
 __all__ = [
+    "checked_framing",
     "gbest_cost_series",
     "recorded_iterations",
     "rrd_info",
@@ -39,12 +42,33 @@ __all__ = [
 _SUMMARY_LINE = re.compile(r"^(?P<entity>\S+)\s+rows=(?P<rows>\d+)\s+static=(?P<static>True|False)\b")
 
 
-def _reader(path: str | Path) -> Any:
+@lru_cache(maxsize=32)
+def _framing(path: Path, identity: tuple[int, int, int, int]) -> Framing:
+    return check_framing(path)
+
+
+def checked_framing(path: str | Path) -> Framing:
+    """:func:`~.framing.check_framing` of ``path``, once per version of the file.
+
+    Every reader of an .rrd goes through here first: Rerun's own reader takes a file cut in
+    its footer, padded, or concatenated to itself for a whole one. ``info`` opens the file
+    several times; the walk is done again only if the file changed (size, mtime, inode).
+    """
     path = Path(path)
-    if not path.exists():
-        raise failure(path, "no such file")
+    try:
+        found = path.stat()
+    except FileNotFoundError:
+        raise failure(path, "no such file") from None
+    except OSError as exc:
+        raise failure(path, f"cannot read ({exc.strerror or exc})") from None
     if path.is_dir():
         raise failure(path, "is a directory, expected a .rrd recording")
+    return _framing(path, (found.st_dev, found.st_ino, found.st_size, found.st_mtime_ns))
+
+
+def _reader(path: str | Path) -> Any:
+    path = Path(path)
+    checked_framing(path)
     import rerun as rr
 
     try:

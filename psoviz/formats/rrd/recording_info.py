@@ -6,7 +6,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ...errors import InputError, RecordingError
+from ...errors import InputError, PsovizError, RecordingError
+from ..failures import failure, first_line
 from . import schema
 from .reader import open_rrd, scenario_document
 
@@ -37,6 +38,15 @@ def read_recording_info(recording: str | Path) -> RecordingInfo:
     path = Path(recording)
     if not path.is_file():
         raise RecordingError(f"{path}: no such recording")
+    try:
+        return _read(path)
+    except PsovizError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a chunk Rerun cannot decode: its RuntimeError, in one line
+        raise failure(path, f"is damaged: Rerun cannot read it ({first_line(exc)})") from None
+
+
+def _read(path: Path) -> RecordingInfo:
     reader, contents = open_rrd(path)  # also a killed run's file, which has no footer
     summary = contents.summary()
     store = reader.recordings()[0]
