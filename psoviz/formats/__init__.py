@@ -78,7 +78,9 @@ def build_recorders(
     """The sinks for one run: ``<out_dir>/<stem>.rrd`` and ``.mcap`` as asked.
 
     ``stem`` is :func:`~psoviz.outputs.file_stem` of the scenario ``name``: the files stay in
-    ``out_dir`` whatever the name holds. Every path is checked before the run starts.
+    ``out_dir`` whatever the name holds. Every path is checked before the run starts. The
+    files are renamed into place together at the end, or all removed if one fails
+    (:class:`~.lifecycle.CommitGroup`).
     """
     stem = file_stem(name)
     rrd_path = out_dir / f"{stem}.rrd" if rrd else None
@@ -89,16 +91,19 @@ def build_recorders(
             out_dir.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise RecordingError(f"{out_dir}: cannot create the output directory ({exc.strerror})") from None
+    from .lifecycle import CommitGroup
+
+    group = CommitGroup()
     sinks: list[Any] = []
     if rrd or spawn or connect:
         from .rrd.recorder import RerunRecorder
 
         sinks.append(
             RerunRecorder(rrd_path, spawn=spawn, connect=connect,
-                          record_every=record_every)
+                          record_every=record_every, group=group)
         )
     if mcap:
         from .mcap.recorder import McapRecorder
 
-        sinks.append(McapRecorder(mcap_path, record_every=record_every))
+        sinks.append(McapRecorder(mcap_path, record_every=record_every, group=group))
     return sinks

@@ -37,7 +37,7 @@ from typing import TYPE_CHECKING, Any, BinaryIO
 from ...interrupts import HeldInterrupts, signals_deferred
 from ...errors import InputError, RecordingError
 from ...outputs import PartialFile
-from ..lifecycle import RecordedIterations
+from ..lifecycle import CommitGroup, RecordedIterations, write_failure
 from . import schema as S
 from .encode import Encoders
 
@@ -63,11 +63,13 @@ class McapRecorder:
     ``record_every`` thins the per-particle topics (``/psoviz/swarm`` and
     ``/psoviz/swarm/points``) to every Nth iteration; the first and the last
     iteration are always written. The small per-iteration topics (global best,
-    metrics, events) are written for every iteration.
+    metrics, events) are written for every iteration. ``group`` renames this file together with
+    the run's other recordings (:class:`~psoviz.formats.lifecycle.CommitGroup`).
     """
 
     def __init__(
-        self, path: str | os.PathLike[str], *, record_every: int = 1, compression: str = DEFAULT_COMPRESSION
+        self, path: str | os.PathLike[str], *, record_every: int = 1, compression: str = DEFAULT_COMPRESSION,
+        group: CommitGroup | None = None,
     ):
         self._iterations = RecordedIterations(record_every)
         if compression not in COMPRESSIONS:
@@ -86,6 +88,7 @@ class McapRecorder:
         self._gbest_path: Any = None  # its route: a personal best moves only when its cost falls
         self._cost: Any = None
         self._interrupts = HeldInterrupts()
+        self._group = group if group is not None else CommitGroup()
 
     # --- the observer protocol ---------------------------------------------------
 
@@ -95,6 +98,7 @@ class McapRecorder:
         from mcap.writer import CompressionType, Writer
 
         self._partial = PartialFile(self.path)
+        self._group.join(self._partial)
         self.partial = self._partial.temp
         try:
             self._file = _open_output(self._partial.release_fd())
@@ -131,7 +135,7 @@ class McapRecorder:
             self._interrupts.install()  # after the block above has put the previous handlers back
         except OSError as exc:
             self._abort()
-            raise RecordingError(f"cannot write recording {self.path}: {_reason(exc)}") from None
+            raise write_failure(self.path, exc) from None
         except UnsupportedCompressionError:
             self._abort()
             package = "zstandard" if self.compression == "zstd" else "lz4"
@@ -189,7 +193,7 @@ class McapRecorder:
             raise
         except OSError as exc:
             self._abort()
-            raise RecordingError(f"cannot write recording {self.path}: {_reason(exc)}") from None
+            raise write_failure(self.path, exc) from None
         except BaseException:
             self._abort()
             raise
@@ -222,7 +226,7 @@ class McapRecorder:
         self._file.flush()
         self._file.close()
         self._file = None
-        self._partial.commit()
+        self._group.ready(self._partial)  # renamed once the run's other recordings are finished too
 
     def __enter__(self) -> "McapRecorder":
         return self
@@ -247,7 +251,7 @@ class McapRecorder:
             for topic, data in messages:
                 self._add(topic, iteration, data)
         except OSError as exc:
-            raise RecordingError(f"cannot write recording {self.path}: {_reason(exc)}") from None
+            raise write_failure(self.path, exc) from None
         finally:
             interrupts.release()
 
@@ -260,7 +264,7 @@ class McapRecorder:
                 self._file.close()
             self._file = None
         if self._partial is not None:
-            self._partial.discard()
+            self._group.failed(self._partial)
 
 
 def _reason(exc: OSError) -> str:

@@ -12,7 +12,9 @@ in blocks of ``block`` iterations and sent with ``send_columns``: memory stays
 bounded and there is no ``log`` call per particle or per iteration.
 
 The file is written under a unique temporary name (``run.rrd.XXXXXXXX.partial``,
-created exclusively) and renamed when the run closes; a failed run leaves nothing. Entity paths are defined in
+created exclusively) and renamed when the run closes; a failed run leaves nothing. Rerun's
+FileSink writes into a pipe that psoviz copies into that file (:mod:`.drain`), so a full
+disk is a one-line error naming the file, not Rust log lines. Entity paths are defined in
 :mod:`psoviz.formats.rrd.schema` and documented in docs/recording-format.md.
 """
 
@@ -28,10 +30,12 @@ import numpy as np
 
 from ...errors import InputError, RecordingError
 from ...outputs import PartialFile
-from ..lifecycle import RecordedIterations, whole_number
+from ..failures import first_line
+from ..lifecycle import CommitGroup, RecordedIterations, whole_number, write_failure
 from ...rerun_binary import has_display, rerun_command
 from . import schema
 from .blueprint import default_blueprint
+from .drain import PipeDrain, pipe_available
 from .scene import log_static
 
 if TYPE_CHECKING:  # rerun is imported lazily: `import psoviz` stays light
@@ -148,6 +152,8 @@ class RerunRecorder:
     (:attr:`partial_path`) and renamed when the run closes; a
     failed run (``close(None)``) deletes it. ``spawn`` starts a local viewer,
     ``connect`` streams to a viewer's gRPC URL (``rerun+http://host:9876/proxy``).
+    ``group`` renames the file together with the run's other recordings
+    (:class:`~psoviz.formats.lifecycle.CommitGroup`).
     """
 
     def __init__(
@@ -158,6 +164,7 @@ class RerunRecorder:
         connect: str | None = None,
         record_every: int = 1,
         block: int = DEFAULT_BLOCK,
+        group: CommitGroup | None = None,
     ):
         if path is None and not spawn and not connect:
             raise InputError("RerunRecorder needs a file path, spawn=True or a connect URL")
@@ -176,6 +183,8 @@ class RerunRecorder:
         self._events: list[tuple[int, str, str]] = []
         self._closed = False
         self._partial: PartialFile | None = None
+        self._drain: PipeDrain | None = None
+        self._group = group if group is not None else CommitGroup()
 
     @property
     def partial_path(self) -> Path | None:
@@ -226,6 +235,7 @@ class RerunRecorder:
         except Exception as exc:
             self._rec = None
             rec.disconnect()
+            self._finish_drain()
             self._discard()
             if isinstance(exc, RecordingError):
                 raise
@@ -236,6 +246,7 @@ class RerunRecorder:
     def write(self, state: SwarmState) -> None:
         if self._rec is None or self._closed:
             raise RecordingError("RerunRecorder.write called before open or after close")
+        self._check_drain()
         self._events.extend((state.iteration, text, _event_level(text)) for text in state.events)
         self._append_series(state)
         if self._iterations.is_whole(state):
@@ -246,6 +257,9 @@ class RerunRecorder:
         if self._rec is not None:
             self._flush()
             self._rec.flush()
+            if self._drain is not None:
+                self._drain.sync()
+            self._check_drain()
 
     def close(self, result: Result | None) -> None:
         """Finish the file (``result``) or delete it (``None``: the run failed). Idempotent."""
@@ -256,23 +270,42 @@ class RerunRecorder:
             return
         try:
             if result is not None:
-                final = result.final_state
-                series, swarm = self._iterations.owed(final)
-                if series:
-                    self._append_series(final)
-                if swarm:
-                    self._append_swarm(final)
-                self._flush()
-                status = schema.STATUS_INTERRUPTED if result.interrupted else schema.STATUS_COMPLETE
-                self._log_status(status, result)
-        finally:
-            rec, self._rec = self._rec, None
+                self._write_final(result)
+        except BaseException:
+            self._end_stream()
+            self._discard()
+            raise
+        failure = self._end_stream()
+        if result is None or failure is not None:
+            self._discard()
+            if result is not None:
+                raise failure
+        elif self._partial is not None:
+            self._group.ready(self._partial)  # renamed once the run's other recordings are finished too
+
+    def _write_final(self, result: Result) -> None:
+        """What close still owes: the final state (if not written yet), the buffers, the status."""
+        final = result.final_state
+        series, swarm = self._iterations.owed(final)
+        if series:
+            self._append_series(final)
+        if swarm:
+            self._append_swarm(final)
+        self._flush()
+        status = schema.STATUS_INTERRUPTED if result.interrupted else schema.STATUS_COMPLETE
+        self._log_status(status, result)
+
+    def _end_stream(self) -> RecordingError | None:
+        """Flush and disconnect (Rerun writes the stream's end and footer); the file's error, if any."""
+        rec, self._rec = self._rec, None
+        failure = None
+        try:
             rec.flush()
-            rec.disconnect()
-            if result is None:
-                self._discard()
-        if result is not None and self._partial is not None:
-            self._partial.commit()
+        except Exception as exc:  # noqa: BLE001 - a FileSink without the pipe: Rerun's own write error
+            failure = RecordingError(f"cannot write recording {self.path}: {first_line(exc)}")
+        rec.disconnect()
+        error = self._finish_drain()
+        return write_failure(self.path, error) if error is not None else failure
 
     def __enter__(self) -> "RerunRecorder":
         return self
@@ -292,18 +325,30 @@ class RerunRecorder:
         """Create the temporary file now, so an unwritable place fails here with its name.
 
         Rerun's FileSink takes a path, truncates the file there and follows a symlink (measured,
-        rerun-sdk 0.41): it is given the file mkstemp has just created exclusively, by its
-        descriptor where the system allows (:attr:`PartialFile.writer_path`), never a name
-        chosen in advance.
+        rerun-sdk 0.41): it is given the write end of a pipe psoviz copies into the file mkstemp
+        has just created exclusively (:mod:`.drain`); without ``/proc/self/fd``, that file by
+        its temporary name, never a name chosen in advance.
         """
         if self.path is None:
             raise RecordingError("RerunRecorder has no file to write")
         self._partial = PartialFile(self.path)
+        self._group.join(self._partial)
+        if pipe_available():
+            self._drain = PipeDrain(self._partial.fd)
+            return self._drain.writer_path
         return self._partial.writer_path
 
+    def _check_drain(self) -> None:
+        """Stop the run at the first failed write to the file (a full disk), in one line."""
+        if self._drain is not None and self._drain.error is not None:
+            raise write_failure(self.path, self._drain.error)
+
+    def _finish_drain(self) -> OSError | None:
+        drain, self._drain = self._drain, None
+        return drain.finish() if drain is not None else None
+
     def _discard(self) -> None:
-        if self._partial is not None:
-            self._partial.discard()
+        self._group.failed(self._partial)
 
     # --- run status --------------------------------------------------------------
 
