@@ -33,6 +33,7 @@ from pathlib import Path
 __all__ = ["PipeDrain", "pipe_available"]
 
 _READ = 1 << 20  # bytes read from the pipe at a time
+_PIPE_BYTES = 1 << 20  # the pipe's buffer: Linux's default pipe-max-size for a user
 _write = os.write  # the one write to the disk: tests put a full disk here
 _FINISH_TIMEOUT = 120.0  # seconds Rerun may take to write its last bytes after disconnect
 
@@ -53,6 +54,10 @@ class PipeDrain:
         self._target = target
         self._read, self._write = os.pipe()
         os.set_blocking(self._read, False)
+        # A larger buffer than the default 64 KiB: Rerun's writer blocks less often while this
+        # thread waits for the GIL, and what it holds meanwhile stays in the pipe, bounded.
+        with contextlib.suppress(OSError, AttributeError):
+            fcntl.fcntl(self._write, fcntl.F_SETPIPE_SZ, _PIPE_BYTES)
         self.error: OSError | None = None
         self._lock = threading.Lock()  # held while bytes are out of the pipe but not yet written
         self._thread = threading.Thread(target=self._run, name="psoviz-rrd-drain", daemon=True)
