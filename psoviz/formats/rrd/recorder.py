@@ -276,12 +276,16 @@ class RerunRecorder:
             self._discard()
             raise
         failure = self._end_stream()
+        if self._partial is None:  # a viewer only: no file of the run's group to keep or remove
+            if failure is not None and result is not None:
+                raise failure
+            return
         if result is None or failure is not None:
             self._discard()
-            if result is not None:
+            if failure is not None and result is not None:
                 raise failure
-        elif self._partial is not None:
-            self._group.ready(self._partial)  # renamed once the run's other recordings are finished too
+            return
+        self._group.ready(self._partial)  # renamed once the run's other recordings are finished too
 
     def _write_final(self, result: Result) -> None:
         """What close still owes: the final state (if not written yet), the buffers, the status."""
