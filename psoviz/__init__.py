@@ -23,7 +23,7 @@ from ._version import __version__
 _EXPORTS = {
     "InputError": "errors", "NoAdapterError": "errors", "NoPathError": "errors", "PsovizError": "errors",
     "RecordingError": "errors", "RenderError": "errors", "ScenarioError": "errors",
-    "Observer": "planner", "Result": "planner", "RunInfo": "planner", "plan": "planner",
+    "Observer": "planner", "Result": "planner", "RunInfo": "planner", "StopRun": "planner", "plan": "planner",
     "SwarmState": "pso",
     "RecordingOptions": "run", "RunOutcome": "run", "run_scenario": "run",
     "Optimum": "reference", "grid_optimum": "reference", "optimum_for": "reference",
@@ -53,7 +53,7 @@ def __dir__() -> list[str]:
 
 if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerly
     from .errors import InputError, NoAdapterError, NoPathError, PsovizError, RecordingError, RenderError, ScenarioError
-    from .planner import Observer, Result, RunInfo, plan
+    from .planner import Observer, Result, RunInfo, StopRun, plan
     from .pso import SwarmState
     from .reference import Optimum, grid_optimum, optimum_for, visibility_optimum
     from .run import RecordingOptions, RunOutcome, run_scenario

@@ -128,23 +128,7 @@ def _blocked(ax, ay, bx, by, rects, slabs, use_slabs, grid, cell_start, cell_ite
     ncand = 0
     col = c0
     while True:
-        # The segment's y range within this column (x range clipped to the segment).
-        xl = max(gx + col * cs, min(ax, bx))
-        xh = min(gx + (col + 1) * cs, max(ax, bx))
-        if dx != 0.0:
-            ya = ay + (xl - ax) * (dy / dx)
-            yb = ay + (xh - ax) * (dy / dx)
-            ylo, yhi = min(ya, yb), max(ya, yb)
-        else:
-            ylo, yhi = min(ay, by), max(ay, by)
-        ylo = max(ylo, min(ay, by)) - pad
-        yhi = min(yhi, max(ay, by)) + pad
-        r0 = min(max(int(math.floor((ylo - gy) / cs)), 0), ny - 1)
-        r1 = min(max(int(math.floor((yhi - gy) / cs)), 0), ny - 1)
-        if dy < 0.0:  # rows in the direction of travel too
-            rs, re_, rstep = r1, r0 - 1, -1
-        else:
-            rs, re_, rstep = r0, r1 + 1, 1
+        rs, re_, rstep = _column_rows(ax, ay, bx, by, dx, dy, col, gx, gy, cs, ny, pad)
         row = rs
         while row != re_:
             cell = row * nx + col
@@ -169,6 +153,26 @@ def _blocked(ax, ay, bx, by, rects, slabs, use_slabs, grid, cell_start, cell_ite
             return _seam(ax, ay, bx, by, allq, rects.shape[0], rects, slabs, tol) > tol
         return _seam(ax, ay, bx, by, cand, ncand, rects, slabs, tol) > tol
     return False
+
+
+@njit(**_JIT)
+def _column_rows(ax, ay, bx, by, dx, dy, col, gx, gy, cs, ny, pad):
+    """The grid rows segment a-b meets in column ``col``, as (first, stop, step) in its direction."""
+    xl = max(gx + col * cs, min(ax, bx))  # the column's x range clipped to the segment
+    xh = min(gx + (col + 1) * cs, max(ax, bx))
+    if dx != 0.0:
+        ya = ay + (xl - ax) * (dy / dx)
+        yb = ay + (xh - ax) * (dy / dx)
+        ylo, yhi = min(ya, yb), max(ya, yb)
+    else:
+        ylo, yhi = min(ay, by), max(ay, by)
+    ylo = max(ylo, min(ay, by)) - pad
+    yhi = min(yhi, max(ay, by)) + pad
+    r0 = min(max(int(math.floor((ylo - gy) / cs)), 0), ny - 1)
+    r1 = min(max(int(math.floor((yhi - gy) / cs)), 0), ny - 1)
+    if dy < 0.0:  # rows in the direction of travel too
+        return r1, r0 - 1, -1
+    return r0, r1 + 1, 1
 
 
 NBINS = 64  # angular bins of the occlusion cull, in pseudo-angle (diamond angle) units [0, 4)
@@ -345,28 +349,27 @@ def _box_reach(px, py, box, b):
     return far
 
 
+# Only for directions off the axes (dx != 0 and dy != 0); axis-parallel pairs are always tested.
+#
+# An obstacle R near the node (within some grid cells, not containing the node in its closed
+# extent, sides >= 4 h) hides a sub-bin if the sub-bin lies inside R's angular span shrunk at
+# each end by 2 h / (distance of that extreme corner) pseudo units: every line from the node in
+# that sub-bin then passes at least h from R's extreme corners, so its chord through R is at
+# least min(2 h, 4 h) -- far above CONTACT_TOLERANCE, rounding included. A point farther than R's
+# farthest corner in such a direction is behind the whole chord: the segment to it is blocked.
+# A bin's distance is the largest of its sub-bins'. This only skips pairs that the exact test
+# would block; it never decides a visible one.
+#
+# Sub-bins of directions the node's tangent rule excludes (see :func:`visible_edges`: the open
+# quadrants I and III for kind 1, II and IV for kind 2) get 0. A node with a bin still open
+# looks again with twice the rings, up to MAX_RINGS.
+#
+# ``in_box``: all nodes lie in the closed ``box``; then no node lies beyond the box's boundary,
+# and a bin's distance is at most the farthest boundary point in it (times 1 + 1e-9).
+#
 @njit(**_JIT)
 def occlusion(nodes, kind, rects, grid, cell_start, cell_items, rings, h, box, in_box):
-    """(N, NBINS): for each node and direction bin, a distance beyond which everything is hidden.
-
-    Only for directions off the axes (dx != 0 and dy != 0); axis-parallel pairs are always tested.
-
-    An obstacle R near the node (within some grid cells, not containing the node in its closed
-    extent, sides >= 4 h) hides a sub-bin if the sub-bin lies inside R's angular span shrunk at
-    each end by 2 h / (distance of that extreme corner) pseudo units: every line from the node in
-    that sub-bin then passes at least h from R's extreme corners, so its chord through R is at
-    least min(2 h, 4 h) -- far above CONTACT_TOLERANCE, rounding included. A point farther than R's
-    farthest corner in such a direction is behind the whole chord: the segment to it is blocked.
-    A bin's distance is the largest of its sub-bins'. This only skips pairs that the exact test
-    would block; it never decides a visible one.
-
-    Sub-bins of directions the node's tangent rule excludes (see :func:`visible_edges`: the open
-    quadrants I and III for kind 1, II and IV for kind 2) get 0. A node with a bin still open
-    looks again with twice the rings, up to MAX_RINGS.
-
-    ``in_box``: all nodes lie in the closed ``box``; then no node lies beyond the box's boundary,
-    and a bin's distance is at most the farthest boundary point in it (times 1 + 1e-9).
-    """
+    """(N, NBINS): for each node and direction bin, a distance beyond which everything is hidden."""
     n = nodes.shape[0]
     gx, gy, cs = grid[0], grid[1], grid[2]
     nx, ny = int(grid[3]), int(grid[4])
@@ -465,34 +468,32 @@ def _cell_hidden(px, py, x0, y0, x1, y1, row):
     return True
 
 
+# ``kind[v]``: bit 1 if v is an (xmin, ymin) or (xmax, ymax) corner of some rectangle, bit 2 if
+# an (xmax, ymin) or (xmin, ymax) corner, 3 for start and goal (no restriction). A shortest path
+# bends at a corner only around an obstacle having that corner, and then both its segments are
+# tangent to that obstacle there: along directions with dx*dy <= 0 (bit 1) or >= 0 (bit 2).
+# Pairs failing that at either end are skipped before any visibility test.
+# ``hidden``: :func:`occlusion`'s distances; pairs hidden by it at either end are skipped too,
+# and a node that sees nothing beyond a distance R in any direction is paired only with the
+# nodes in the grid cells within R (``node_start``/``node_items``: the grid's cell -> nodes) off
+# its axes. Along the axes (not culled), only ``axis_pairs`` are tested: each node with the
+# next node of equal x (by y) and of equal y (by x). That loses nothing: a free segment through
+# a node v splits at v into two free segments, both tangent at v (a line through a corner
+# avoids the obstacle's open quadrant both ways only if it is tangent), of the same total
+# length. (A collinear row of nodes along a free line was O(row^2) tests; on a lattice, most.)
+# ``outside[v]``: v lies outside the closed box (then its segments are tested against the slabs).
+#
 @njit(**_JIT)
 def visible_edges(nodes, kind, hidden, rects, slabs, outside, grid, cell_start, cell_items,
                   node_start, node_items, axis_pairs, in_box, tol):
-    """All visible node pairs (i < j) that could be edges of a shortest path.
-
-    ``kind[v]``: bit 1 if v is an (xmin, ymin) or (xmax, ymax) corner of some rectangle, bit 2 if
-    an (xmax, ymin) or (xmin, ymax) corner, 3 for start and goal (no restriction). A shortest path
-    bends at a corner only around an obstacle having that corner, and then both its segments are
-    tangent to that obstacle there: along directions with dx*dy <= 0 (bit 1) or >= 0 (bit 2).
-    Pairs failing that at either end are skipped before any visibility test.
-    ``hidden``: :func:`occlusion`'s distances; pairs hidden by it at either end are skipped too,
-    and a node that sees nothing beyond a distance R in any direction is paired only with the
-    nodes in the grid cells within R (``node_start``/``node_items``: the grid's cell -> nodes) off
-    its axes. Along the axes (not culled), only ``axis_pairs`` are tested: each node with the
-    next node of equal x (by y) and of equal y (by x). That loses nothing: a free segment through
-    a node v splits at v into two free segments, both tangent at v (a line through a corner
-    avoids the obstacle's open quadrant both ways only if it is tangent), of the same total
-    length. (A collinear row of nodes along a free line was O(row^2) tests; on a lattice, most.)
-    ``outside[v]``: v lies outside the closed box (then its segments are tested against the slabs).
-    """
+    """All visible node pairs (i < j) that could be edges of a shortest path."""
     n = nodes.shape[0]
     gx, gy, cs = grid[0], grid[1], grid[2]
     nx, ny = int(grid[3]), int(grid[4])
     stamp = np.zeros(rects.shape[0], np.int64)
     cand = np.empty(4096, np.int64)
-    cap = 1024
-    ei = np.empty(cap, np.int64)
-    ej = np.empty(cap, np.int64)
+    ei = np.empty(1024, np.int64)
+    ej = np.empty(1024, np.int64)
     m = 0
     mark = 0
     for i in range(n):
@@ -516,11 +517,7 @@ def visible_edges(nodes, kind, hidden, rects, slabs, outside, grid, cell_start, 
                         mark += 1
                         if _pair(i, j, nodes, kind, hidden, rects, slabs, outside, grid,
                                  cell_start, cell_items, stamp, mark, cand, tol):
-                            if m == cap:
-                                ei, ej, cap = _grow(ei, ej, m)
-                            ei[m] = i
-                            ej[m] = j
-                            m += 1
+                            ei, ej, m = _push(ei, ej, m, i, j)
         else:
             for j in range(i + 1, n):
                 if nodes[j, 0] == nodes[i, 0] or nodes[j, 1] == nodes[i, 1]:
@@ -528,22 +525,24 @@ def visible_edges(nodes, kind, hidden, rects, slabs, outside, grid, cell_start, 
                 mark += 1
                 if _pair(i, j, nodes, kind, hidden, rects, slabs, outside, grid,
                          cell_start, cell_items, stamp, mark, cand, tol):
-                    if m == cap:
-                        ei, ej, cap = _grow(ei, ej, m)
-                    ei[m] = i
-                    ej[m] = j
-                    m += 1
+                    ei, ej, m = _push(ei, ej, m, i, j)
     for p in range(axis_pairs.shape[0]):
         i, j = axis_pairs[p, 0], axis_pairs[p, 1]
         mark += 1
         if _pair(i, j, nodes, kind, hidden, rects, slabs, outside, grid,
                  cell_start, cell_items, stamp, mark, cand, tol):
-            if m == cap:
-                ei, ej, cap = _grow(ei, ej, m)
-            ei[m] = i
-            ej[m] = j
-            m += 1
+            ei, ej, m = _push(ei, ej, m, i, j)
     return ei[:m], ej[:m]
+
+
+@njit(**_JIT)
+def _push(ei, ej, m, i, j):
+    """Append edge (i, j) at position ``m``, doubling the arrays when full."""
+    if m == len(ei):
+        ei, ej, _ = _grow(ei, ej, m)
+    ei[m] = i
+    ej[m] = j
+    return ei, ej, m + 1
 
 
 @njit(**_JIT)

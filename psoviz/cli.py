@@ -17,12 +17,19 @@ import click
 
 from ._version import __version__
 from .errors import InputError, NoPathError, PsovizError
-from .outputs import printable
+from .text import printable
 
 EXIT_INTERRUPTED = 130
 
-# Existence is checked by the loader, whose message names the file the psoviz way.
-scenario_file = click.Path(dir_okay=False, path_type=Path)
+# Existence (and being a file) is checked by the loader, whose message names the file the psoviz way.
+scenario_file = click.Path(path_type=Path)
+
+
+def _directory(ctx: click.Context, param: click.Parameter, value: Path | None) -> Path | None:
+    """An output directory option: refused in psoviz's one line when it names a file."""
+    if value is not None and value.exists() and not value.is_dir():
+        raise InputError(f"{value}: {param.opts[0]} expects a directory, and this is a file")
+    return value
 
 
 class PsovizGroup(click.Group):
@@ -106,7 +113,7 @@ def _summary(result: Any, recordings: list[Path]) -> str:
 @click.option("--iterations", type=click.IntRange(min=1), help="Override pso.iterations.")
 @click.option("--waypoints", type=click.IntRange(min=1), help="Override pso.waypoints.")
 @click.option("--mode", type=click.Choice(["continuous", "cells"]), help="Override pso.mode.")
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("recordings"),
+@click.option("--out", "out_dir", type=click.Path(path_type=Path), callback=_directory, default=Path("recordings"),
               show_default=True, help="Directory for the recordings.")
 @click.option("--no-rrd", is_flag=True, help="Do not write the Rerun recording.")
 @click.option("--no-mcap", is_flag=True, help="Do not write the MCAP log.")
@@ -291,7 +298,7 @@ def _size(text: str) -> tuple[int, int]:
 @click.option("--view", type=click.Choice(["2d", "3d", "metrics", "all"]), default="all", show_default=True)
 @click.option("--iteration", default="last", show_default=True, help="An iteration number, or 'last'.")
 @click.option("--size", default="1600x900", show_default=True, help="Image size in pixels, WIDTHxHEIGHT.")
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("figures"),
+@click.option("--out", "out_dir", type=click.Path(path_type=Path), callback=_directory, default=Path("figures"),
               show_default=True)
 @click.option("--gif", "gif_frames", type=click.IntRange(min=2), help="Also write an animation of N frames (2D).")
 def render(recording: Path, view: str, iteration: str, size: str, out_dir: Path, gif_frames: int | None) -> None:
@@ -358,7 +365,7 @@ def view(recording: Path, web: bool, port: int, grpc_port: int) -> None:
 
 
 @main.command()
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("docs/figures"),
+@click.option("--out", "out_dir", type=click.Path(path_type=Path), callback=_directory, default=Path("docs/figures"),
               show_default=True, help="Directory for the figures and their README.md.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="The runs' seed.")
 @click.option("--size", default="1200x800", show_default=True,

@@ -26,7 +26,7 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 from .errors import InputError
 
@@ -155,6 +155,41 @@ def compress_png(path: Path, max_bytes: int = MAX_PNG_BYTES) -> int:
     return out.tell()
 
 
+def _gallery_entry(name: str, scenario: Any, recording: Path, out: Path, seed: int, size: tuple[int, int],
+                   max_png_bytes: int) -> tuple[GalleryEntry, Any]:
+    """Plan one environment into ``recording``, render its three figures; the entry and the result."""
+    from . import render as rendering
+    from .formats.rrd.recorder import RerunRecorder
+    from .planner import plan
+
+    t0 = time.perf_counter()
+    result = plan(scenario, seed=seed, observers=[RerunRecorder(recording)])
+    t1 = time.perf_counter()
+    images = {}
+    square = map_size(scenario.width, scenario.height, size)
+    for views, view_size in ((("2d",), square), (("3d", "metrics"), size)):
+        for view, png in zip(views, rendering.render(recording, out, views=views, size=view_size)):
+            compress_png(png, max_png_bytes)
+            images[view] = png
+    entry = GalleryEntry(
+        paper=PAPER[name], description=scenario.description, particles=scenario.pso.particles,
+        waypoints=scenario.pso.waypoints, iterations=result.iterations, stop_reason=result.stop_reason,
+        seed=result.seed, path_length=result.path_length, optimal_length=result.optimal_length,
+        gap_percent=result.gap_percent,
+        collision_free=result.collision_free, images=images, plan_seconds=t1 - t0,
+        render_seconds=time.perf_counter() - t1,
+    )
+    return entry, result
+
+
+def _check_environments(environments: Sequence[str], animation: str | None) -> None:
+    unknown = [name for name in environments if name not in PAPER]
+    if unknown or not environments:
+        raise InputError(f"environments: expected some of {', '.join(PAPER)}, got {list(environments)!r}")
+    if animation is not None and animation not in environments:
+        raise InputError(f"animation: {animation!r} is not among the environments {list(environments)!r}")
+
+
 def build_gallery(
     out_dir: str | Path = "docs/figures",
     *,
@@ -179,17 +214,11 @@ def build_gallery(
     ``environments``. ``log`` receives one line per step, with timings.
     """
     from . import render as rendering
-    from .planner import plan
-    from .formats.rrd.recorder import RerunRecorder
     from .scenario_yaml import load_scenario
 
     began = time.perf_counter()
     say = log or (lambda line: None)
-    unknown = [name for name in environments if name not in PAPER]
-    if unknown or not environments:
-        raise InputError(f"environments: expected some of {', '.join(PAPER)}, got {list(environments)!r}")
-    if animation is not None and animation not in environments:
-        raise InputError(f"animation: {animation!r} is not among the environments {list(environments)!r}")
+    _check_environments(environments, animation)
     source = Path(scenarios_dir) if scenarios_dir is not None else default_scenarios_dir()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -201,29 +230,10 @@ def build_gallery(
         for name in dict.fromkeys(environments):
             scenario = load_scenario(source / f"{name}.yaml").with_pso(particles=particles, iterations=iterations)
             recording = Path(temp) / f"{name}.rrd"
-            t0 = time.perf_counter()
-            result = plan(scenario, seed=seed, observers=[RerunRecorder(recording)])
-            t1 = time.perf_counter()
-            images = {}
-            square = map_size(scenario.width, scenario.height, size)
-            for views, view_size in ((("2d",), square), (("3d", "metrics"), size)):
-                for view, png in zip(views, rendering.render(recording, out, views=views, size=view_size)):
-                    compress_png(png, max_png_bytes)
-                    images[view] = png
-            t2 = time.perf_counter()
-            entry = GalleryEntry(
-                paper=PAPER[name], description=scenario.description, particles=scenario.pso.particles,
-                waypoints=scenario.pso.waypoints, iterations=result.iterations, stop_reason=result.stop_reason,
-                seed=result.seed, path_length=result.path_length, optimal_length=result.optimal_length,
-                gap_percent=result.gap_percent,
-                collision_free=result.collision_free, images=images, plan_seconds=t1 - t0, render_seconds=t2 - t1,
-            )
+            entry, result = _gallery_entry(name, scenario, recording, out, seed, size, max_png_bytes)
             entries.append(entry)
-            say(
-                f"{name}: plan {entry.plan_seconds:.1f} s (length {entry.path_length:.4f}, optimum "
-                f"{entry.optimal_length:.4f}, gap {_gap(entry.gap_percent)}), "
-                f"3 figures in {entry.render_seconds:.1f} s"
-            )
+            say(f"{name}: plan {entry.plan_seconds:.1f} s (length {entry.path_length:.4f}, optimum "
+                f"{entry.optimal_length:.4f}, gap {_gap(entry.gap_percent)}), 3 figures in {entry.render_seconds:.1f} s")
             if name == animation:
                 t3 = time.perf_counter()
                 steps = eased_iterations(result.iterations, gif_frames)
@@ -271,6 +281,27 @@ TABLE_HEADER = (
 )
 
 
+def _environment_section(entry: GalleryEntry) -> list[str]:
+    """One environment's README section: its numbers, then its three pictures side by side."""
+    p, images = entry.paper, entry.images
+    return [
+        "",
+        f"## {p.title} (paper {p.figures_2d}, {p.figure_3d})",
+        "",
+        f"{entry.description}. Run: {_settings(entry)}.",
+        "",
+        TABLE_HEADER,
+        table_row(entry),
+        "",
+        f"| 2D (paper {p.figures_2d}) | 3D (paper {p.figure_3d}) | Convergence |",
+        "|---|---|---|",
+        "| " + " | ".join(
+            f"![{p.title}, {view}]({images[view].name})" if view in images else ""
+            for view in ("2d", "3d", "metrics")
+        ) + " |",
+    ]
+
+
 def readme_text(gallery: Gallery) -> str:
     """The gallery's README: a summary table, then each environment's numbers and pictures."""
     lines = [
@@ -301,23 +332,7 @@ def readme_text(gallery: Gallery) -> str:
         "its y axis spans only the run's own range, so that small gains look large.",
     ]
     for entry in gallery.entries:
-        p, images = entry.paper, entry.images
-        lines += [
-            "",
-            f"## {p.title} (paper {p.figures_2d}, {p.figure_3d})",
-            "",
-            f"{entry.description}. Run: {_settings(entry)}.",
-            "",
-            TABLE_HEADER,
-            table_row(entry),
-            "",
-            f"| 2D (paper {p.figures_2d}) | 3D (paper {p.figure_3d}) | Convergence |",
-            "|---|---|---|",
-            "| " + " | ".join(
-                f"![{p.title}, {view}]({images[view].name})" if view in images else ""
-                for view in ("2d", "3d", "metrics")
-            ) + " |",
-        ]
+        lines += _environment_section(entry)
     if gallery.animation is not None:
         lines += [
             "",

@@ -2,7 +2,7 @@
 
 A scenario's ``name`` is a label written by whoever wrote the YAML: it may hold ``/``, ``..``,
 newlines or NUL. Files are named after :func:`file_stem` of it, which always stays one plain file
-name inside the output directory, and :func:`printable` is what reaches a terminal.
+name inside the output directory (:func:`psoviz.text.printable` is what reaches a terminal).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from typing import Iterable
 
 from .errors import RecordingError
 
-__all__ = ["file_stem", "printable", "check_outputs", "PartialFile"]
+__all__ = ["file_stem", "check_outputs", "PartialFile"]
 
 # Bytes, not characters: most file systems cap a name at 255 bytes, and the stem still gets a
 # suffix (".mcap", "-figures") and, while written, a random part and ".partial".
@@ -39,16 +39,6 @@ def file_stem(name: str) -> str:
     if len(encoded) > _MAX_STEM_BYTES:
         stem = encoded[:_MAX_STEM_BYTES].decode("utf-8", errors="ignore").rstrip()
     return stem or "scenario"
-
-
-def printable(text: str) -> str:
-    """``text`` with control characters escaped (``\\n``, ``\\x1b``), safe to print on one line."""
-    if not any(unicodedata.category(ch)[0] == "C" for ch in text):
-        return text
-    return "".join(
-        ch if unicodedata.category(ch)[0] != "C" else ch.encode("unicode_escape").decode("ascii")
-        for ch in text
-    )
 
 
 def check_outputs(paths: Iterable[Path]) -> None:

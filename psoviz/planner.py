@@ -23,12 +23,25 @@ from .geometry import CONTACT_TOLERANCE, path_clearance, path_collision_length, 
 from .reference import Optimum, optimum_for
 from .scenario import PSOSettings, Scenario
 
-__all__ = ["Observer", "RunInfo", "Result", "plan", "versions"]
+__all__ = ["StopRun", "Observer", "RunInfo", "Result", "plan", "versions"]
 
 
 def versions() -> dict[str, str]:
     """The versions that, with scenario and seed, determine a run."""
     return {"psoviz": __version__, "numpy": np.__version__, "python": platform.python_version()}
+
+
+class StopRun(Exception):
+    """Raised by an observer to end the run after the current iteration, cleanly.
+
+    Every observer still receives that iteration; the result's ``stop_reason`` is
+    ``"stopped: <message>"`` and recordings are closed complete, not interrupted.
+    """
+
+    @property
+    def reason(self) -> str:
+        message = " ".join(str(self).split())[:200]
+        return f"stopped: {message}" if message else "stopped by an observer"
 
 
 @dataclass(frozen=True)
@@ -58,7 +71,7 @@ class Result:
     clearance: float  # minimum distance to obstacles and border (OMPL's clearance)
     optimum: Optimum
     iterations: int  # iterations run (0 is the initial swarm)
-    stop_reason: str  # "iteration limit", "converged" or "interrupted"
+    stop_reason: str  # "iteration limit", "converged", "interrupted" or "stopped: <why>" (StopRun)
     seconds: float  # wall time: reported, never recorded
     final_state: pso.SwarmState
     first_feasible_iteration: int | None  # when the global best first became collision-free
@@ -228,17 +241,29 @@ def _iterate(
                 state = pso.mark_stopped(state, reason)
             held.holding = True
             try:
-                for sink in sinks:
-                    _call(sink, "write", state)
+                stop = _write_all(sinks, state)
             finally:
                 held.release()  # a held Ctrl-C raises KeyboardInterrupt here, between iterations
             if reason is not None:
                 return state, reason, first_feasible
+            if stop is not None:  # every sink has this iteration: it is the last
+                return pso.mark_stopped(state, stop.reason), stop.reason, first_feasible
             state = pso.step(state, settings, cost, bounds, rng, limits)
     except KeyboardInterrupt:
         return state, "interrupted", first_feasible
     finally:
         held.uninstall()
+
+
+def _write_all(sinks: list[Observer], state: pso.SwarmState) -> StopRun | None:
+    """Hand ``state`` to every sink; an observer's :class:`StopRun`, if one asked to stop."""
+    stop: StopRun | None = None
+    for sink in sinks:
+        try:
+            _call(sink, "write", state)
+        except StopRun as request:
+            stop = stop or request
+    return stop
 
 
 def _describe(sink: Observer, stage: str, exc: BaseException) -> str:
@@ -250,7 +275,7 @@ def _describe(sink: Observer, stage: str, exc: BaseException) -> str:
 def _call(sink: Observer, stage: str, argument: Any) -> None:
     try:
         getattr(sink, stage)(argument)
-    except (KeyboardInterrupt, PsovizError):
+    except (KeyboardInterrupt, PsovizError, StopRun):
         raise
     except Exception as exc:  # a recorder's fault stops the run with its own words
         raise RecordingError(_describe(sink, stage, exc)) from exc

@@ -16,7 +16,8 @@ from typing import Any, Callable, Iterable, Mapping
 
 from .errors import InputError, UnreachableGoalError
 from .interrupts import sigterm_as_interrupt
-from .outputs import file_stem, printable
+from .outputs import file_stem
+from .text import printable
 from .planner import Observer, Result, plan
 from .pso import SwarmState
 from .reference import optimum_for

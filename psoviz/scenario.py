@@ -8,14 +8,17 @@ new setting is one line here.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
 
+from .budget import available_memory, estimate_run_memory
 from .errors import ScenarioError
+from .text import shown
+from .validation import check_settings, parse_pso_changes
 
-__all__ = ["INITIALIZATIONS", "MODES", "Obstacle", "PSOSettings", "Scenario", "setting", "show_value"]
+__all__ = ["INITIALIZATIONS", "MODES", "Obstacle", "PSOSettings", "Scenario", "setting"]
 
 MODES = ("continuous", "cells")
 INITIALIZATIONS = ("random", "expert")
@@ -77,6 +80,9 @@ class PSOSettings:
     init: str = setting("random", "choice", choices=INITIALIZATIONS)  # "random" or "expert" (seeded by the exact optimum)
     seed: int = setting(0, "count", minimum=0)
 
+    def __post_init__(self) -> None:
+        check_settings(self, "PSOSettings")
+
     def inertia(self, iteration: int) -> float:
         """omega at an iteration: linear from start to end over the limit."""
         if self.iterations <= 1:
@@ -120,20 +126,36 @@ class Scenario:
         return np.array([r, r, self.width - r, self.height - r], dtype=float)
 
     def with_pso(self, **changes: Any) -> "Scenario":
-        """A copy with some PSO settings replaced (None values are ignored)."""
+        """A copy with some PSO settings replaced, spelled and checked as in a file (None values are ignored).
+
+        ``with_pso(inertia=0.5)`` or ``inertia={"start": 0.9, "end": 0.4}``; a wrong value or an
+        unknown key raises the :class:`~psoviz.errors.ScenarioError` the file would.
+        """
         changes = {k: v for k, v in changes.items() if v is not None}
         if not changes:
             return self
-        scenario = replace(self, pso=replace(self.pso, **changes))
-        if "mode" in changes:  # cells mode asks more of start and goal than the file was checked for
-            scenario.check_geometry()
+        parsed = parse_pso_changes(changes, fields(PSOSettings), source=self.source or self.name)
+        scenario = replace(self, pso=replace(self.pso, **parsed))
+        scenario.check_geometry()  # cells mode asks more of start and goal than the file was checked for
+        scenario.check_resources()
         return scenario
+
+    def check_resources(self) -> None:
+        """Raise :class:`~psoviz.errors.ScenarioError` if a run would need more memory than there is."""
+        cells = int(self.width) * int(self.height) if self.pso.mode == "cells" else None
+        need = estimate_run_memory(self.pso.particles, self.pso.waypoints, len(self.obstacles), cells)
+        have = available_memory()
+        if have is not None and need.bytes > 0.8 * have:
+            raise ScenarioError(
+                f"{self.source or self.name}: {need.driver}: a run needs {need.describe()} of memory, "
+                f"more than the {have / 1e9:.1f} GB available here"
+            )
 
     def check_geometry(self) -> None:
         """Raise :class:`~psoviz.errors.ScenarioError` unless start, goal and robot fit the world."""
 
         def fail(where: str, expected: str, got: Any) -> None:
-            raise ScenarioError(f"{self.source}: {where}: {expected}, got {show_value(got)}")
+            raise ScenarioError(f"{self.source}: {where}: {expected}, got {shown(got)}")
 
         if 2 * self.clearance >= min(self.width, self.height):
             fail("robot.clearance", "expected a robot smaller than the world", self.clearance)
@@ -161,14 +183,3 @@ class Scenario:
         ]
         data["start"], data["goal"] = list(self.start), list(self.goal)
         return data
-
-
-def show_value(value: Any) -> str:
-    """A value as an error message shows it: lists in brackets, strings quoted, None as nothing."""
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(show_value(v) for v in value) + "]"
-    if isinstance(value, str):
-        return repr(value)
-    if value is None:
-        return "nothing"
-    return str(value)

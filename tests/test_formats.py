@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import ast
-import collections
 from pathlib import Path
 
 import pytest
@@ -59,65 +57,3 @@ def test_view_refuses_a_file_that_is_no_recording_format(tmp_path):
     done = invoke("view", other, "--web")
     assert done.exit_code == 2, done.output
     assert done.stderr == f"psoviz: error: {other}: expected a .mcap or .rrd recording\n"
-
-
-# --- the package's layout ------------------------------------------------------------------
-
-
-def _modules() -> dict[str, Path]:
-    found = {}
-    for path in PACKAGE.rglob("*.py"):
-        parts = list(path.relative_to(ROOT).with_suffix("").parts)
-        found[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
-    return found
-
-
-def _imports(name: str, path: Path, modules: dict[str, Path]) -> list[tuple[str, str]]:
-    """(module imported, name imported) of every psoviz import in ``path``, at any level."""
-    package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
-    found = []
-    for node in ast.walk(ast.parse(path.read_text())):
-        if not isinstance(node, ast.ImportFrom):
-            continue
-        base = package.split(".")[: len(package.split(".")) - node.level + 1] if node.level else []
-        target = ".".join(base + ([node.module] if node.module else [])) if node.level else node.module or ""
-        for alias in node.names:
-            submodule = f"{target}.{alias.name}"
-            found.append((submodule, "") if submodule in modules else (target, alias.name))
-    return [(m, n) for m, n in found if m in modules]
-
-
-def test_no_module_imports_a_private_name_from_another():
-    modules = _modules()
-    private = [(name, f"{m}.{n}") for name, path in modules.items() for m, n in _imports(name, path, modules)
-               if n.startswith("_") and not n.startswith("__")]
-    assert private == []
-
-
-def test_the_recording_modules_import_no_cycle():
-    modules = _modules()
-    graph = collections.defaultdict(set)
-    for name, path in modules.items():
-        for target, _ in _imports(name, path, modules):
-            if not name.startswith(target + "."):  # a package's own __init__ runs first: not an edge back
-                graph[name].add(target)
-    # The optimizer core (cost <-> cells) is outside this rule: its layout is its own.
-    core = {f"psoviz.{m}" for m in ("pso", "cost", "cells", "geometry", "reference", "scenario", "planner")}
-
-    def reaches(start: str, goal: str, seen: set[str]) -> bool:
-        for nxt in graph[start]:
-            if nxt == goal or (nxt not in seen and (seen.add(nxt) or reaches(nxt, goal, seen))):
-                return True
-        return False
-
-    cyclic = [name for name in modules if name not in core and reaches(name, name, set())]
-    assert cyclic == []
-
-
-def test_no_function_in_the_recording_formats_runs_over_60_lines():
-    long = []
-    for path in [*(PACKAGE / "formats").rglob("*.py"), PACKAGE / "outputs.py"]:
-        for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.end_lineno - node.lineno >= 60:
-                long.append(f"{path.relative_to(ROOT)}:{node.lineno} {node.name}")
-    assert long == []

@@ -12,7 +12,8 @@ import pytest
 from click.testing import CliRunner
 
 from psoviz.cli import main
-from psoviz.outputs import file_stem, printable
+from psoviz.outputs import file_stem
+from psoviz.text import printable
 from psoviz.formats.info import recording_info
 
 from helpers import SCENARIOS

@@ -46,7 +46,7 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from ..outputs import printable
+from ..text import printable
 
 __all__ = [
     "DEFAULT_RTOL", "DEFAULT_ATOL", "MISSING", "Divergence", "FieldStats", "DiffReport", "RecordComparer",

@@ -6,7 +6,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import RecordingError
-from ..outputs import printable
+from ..text import printable
 from . import FORMATS, format_of
 
 __all__ = ["recording_info", "format_info"]
