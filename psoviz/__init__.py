@@ -38,7 +38,7 @@ __all__ = ["__version__", *sorted(_EXPORTS)]
 def __getattr__(name: str) -> Any:
     module = _EXPORTS.get(name)
     if module is None:
-        # A submodule, as `import psoviz` used to load them all (e.g. psoviz.planner.versions()).
+        # A submodule is an attribute of the package too, loaded on first use (psoviz.planner.versions()).
         if not name.startswith("_") and importlib.util.find_spec(f"{__name__}.{name}") is not None:
             return importlib.import_module(f".{name}", __name__)
         raise AttributeError(f"module 'psoviz' has no attribute {name!r}")
