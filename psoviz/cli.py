@@ -113,6 +113,9 @@ def _summary(result: Any, recordings: list[Path]) -> str:
 @click.option("--iterations", type=click.IntRange(min=1), help="Override pso.iterations.")
 @click.option("--waypoints", type=click.IntRange(min=1), help="Override pso.waypoints.")
 @click.option("--mode", type=click.Choice(["continuous", "cells"]), help="Override pso.mode.")
+@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE",
+              help="Override any scenario field by its path, checked as the file is (pso.c1=1.7, robot.clearance=0.1, "
+                   "obstacles[0].size=[2, 1]); repeatable.")
 @click.option("--out", "out_dir", type=click.Path(path_type=Path), callback=_directory, default=Path("recordings"),
               show_default=True, help="Directory for the recordings.")
 @click.option("--no-rrd", is_flag=True, help="Do not write the Rerun recording.")
@@ -126,8 +129,8 @@ def _summary(result: Any, recordings: list[Path]) -> str:
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar and no summary.")
 def run(
     scenario: Path, seed: int | None, particles: int | None, iterations: int | None, waypoints: int | None,
-    mode: str | None, out_dir: Path, no_rrd: bool, no_mcap: bool, spawn: bool, connect: str | None,
-    record_every: int, render_figures: bool, as_json: bool, quiet: bool,
+    mode: str | None, sets: tuple[str, ...], out_dir: Path, no_rrd: bool, no_mcap: bool, spawn: bool,
+    connect: str | None, record_every: int, render_figures: bool, as_json: bool, quiet: bool,
 ) -> None:
     """Plan a path for SCENARIO with PSO and record every iteration."""
     from .errors import UnreachableGoalError
@@ -141,7 +144,7 @@ def run(
     progress = [_Progress()] if not quiet and not as_json and sys.stderr.isatty() else []
     try:
         outcome = run_scenario(scenario, overrides=overrides, recording=recording, render_figures=render_figures,
-                               observers=progress, interrupt_on_sigterm=True)
+                               observers=progress, interrupt_on_sigterm=True, sets=sets)
     except UnreachableGoalError as exc:
         if as_json:
             click.echo(json.dumps({"scenario": exc.scenario, "error": str(exc), "collision_free": False}))

@@ -12,7 +12,7 @@ from __future__ import annotations
 import contextlib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 from .errors import InputError, UnreachableGoalError
 from .interrupts import sigterm_as_interrupt
@@ -61,10 +61,13 @@ def run_scenario(
     render_figures: bool = False,
     observers: Iterable[Observer | Callable[[SwarmState], Any]] = (),
     interrupt_on_sigterm: bool = False,
+    sets: Sequence[str] = (),
 ) -> RunOutcome:
     """Plan ``scenario`` (a file or a Scenario) with PSO, record it, and render figures if asked.
 
-    ``overrides``: PSO settings to replace (None values are ignored). ``observers`` follow
+    ``overrides``: PSO settings to replace (None values are ignored); ``sets``: ``KEY=VALUE``
+    assignments of any field by its path (``pso.c1=1.7``, ``robot.clearance=0.1``), validated as
+    the file is. ``observers`` follow
     the recorders. Raises :class:`~psoviz.errors.UnreachableGoalError` before recording
     when no collision-free path exists, and :class:`InterruptedBeforeFirstIteration` when
     interrupted before the first iteration; a later interruption ends the run early
@@ -72,7 +75,12 @@ def run_scenario(
     """
     if render_figures and not recording.rrd:
         raise InputError("render_figures needs the Rerun recording (rrd=True)")
-    problem = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    if isinstance(scenario, Scenario):
+        if sets:
+            raise InputError("sets (KEY=VALUE by field path) need a scenario file; use Scenario.with_pso")
+        problem = scenario
+    else:
+        problem = load_scenario(scenario, overrides=sets)
     problem = problem.with_pso(**dict(overrides or {}))
     optimum = optimum_for(problem)
     if not optimum.reachable:

@@ -8,18 +8,20 @@ The PSO settings' keys, defaults and parsers come from :class:`~psoviz.scenario.
 
 from __future__ import annotations
 
+import re
 from dataclasses import fields
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import yaml
 
 from .errors import ScenarioError
 from .scenario import Obstacle, PSOSettings, Scenario
+from .text import shown
 from .untrusted import UntrustedInputError, load_yaml, read_text
 from .validation import Fields, grid, number, pair, parse_pso, string
 
-__all__ = ["load_scenario", "parse_scenario"]
+__all__ = ["apply_overrides", "load_scenario", "parse_scenario"]
 
 
 def _obstacle(f: Fields, where: str, value: Any) -> Obstacle:
@@ -62,8 +64,46 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
     return scenario
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario YAML file (at most 16 MB, no YAML bombs: see psoviz.untrusted)."""
+def apply_overrides(data: Any, assignments: Sequence[str], source: str) -> Any:
+    """``data`` with ``KEY=VALUE`` assignments applied, before validation (so they are checked as the file is).
+
+    KEY is a field's path as error messages name it (``pso.c1``, ``robot.clearance``,
+    ``obstacles[2].size``); VALUE is YAML (``1.7``, ``[1, 2]``, ``{start: 0.9, end: 0.4}``).
+    """
+    for assignment in assignments:
+        key, equals, text = assignment.partition("=")
+        steps = re.findall(r"[^.\[\]]+|\[\d+\]", key.strip())
+        if not equals or not steps or "".join(s if s.startswith("[") else f".{s}" for s in steps).lstrip(".") != key.strip():
+            raise ScenarioError(f"--set {shown(assignment)}: expected KEY=VALUE, e.g. pso.c1=1.7")
+        try:
+            value = load_yaml(text)
+        except (UntrustedInputError, yaml.YAMLError):
+            raise ScenarioError(f"--set {shown(assignment)}: the value is not valid YAML") from None
+        if not isinstance(data, dict):
+            data = {}
+        node = data
+        for step, following in zip(steps, [*steps[1:], None]):
+            index = int(step[1:-1]) if step.startswith("[") else None
+            if index is not None:
+                if not isinstance(node, list) or index >= len(node):
+                    raise ScenarioError(f"{source}: --set {shown(key)}: there is no item {index} to set")
+            elif not isinstance(node, dict):
+                raise ScenarioError(f"{source}: --set {shown(key)}: {step} is not inside a mapping")
+            slot = index if index is not None else step
+            if following is None:
+                node[slot] = value
+            else:
+                if index is None and step not in node:
+                    node[step] = {}  # e.g. robot.clearance in a file without a robot section
+                node = node[slot]
+    return data
+
+
+def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
+    """Read and validate a scenario YAML file (at most 16 MB, no YAML bombs: see psoviz.untrusted).
+
+    ``overrides``: ``KEY=VALUE`` assignments (``pso.c1=1.7``), validated with the file.
+    """
     path = Path(path)
     source = path.name
     try:
@@ -81,4 +121,4 @@ def load_scenario(path: str | Path) -> Scenario:
         where = f"line {mark.line + 1}: " if mark is not None else ""
         problem = getattr(exc, "problem", None) or "invalid syntax"
         raise ScenarioError(f"{source}: {where}not valid YAML ({str(problem)[:100]})") from None
-    return parse_scenario(data, source=source)
+    return parse_scenario(apply_overrides(data, overrides, source), source=source)
