@@ -2,6 +2,8 @@
 
     python benchmarks/step_identity.py save before.npz      # on the old code
     python benchmarks/step_identity.py compare before.npz   # on the new code: np.array_equal per array
+    python benchmarks/step_identity.py --cost numpy save numpy.npz       # the path cost in numpy,
+    python benchmarks/step_identity.py --cost compiled compare numpy.npz # against its numba kernel
 
 Each run does 3,000 steps (iterations = patience = 3000) of a few scenarios and seeds that
 exercise every branch of ``step``: sub-swarms and their merge (with and without sharing the
@@ -58,7 +60,13 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("action", choices=("save", "compare"))
     parser.add_argument("file", type=Path)
+    parser.add_argument("--cost", choices=("auto", "numpy", "compiled"), default="auto",
+                        help="the continuous path cost's implementation (auto: by problem size)")
     args = parser.parse_args()
+    if args.cost != "auto":
+        from psoviz.cost import continuous
+
+        continuous.COMPILED_FROM = 0 if args.cost == "compiled" else 10**30
     results = {f"{name}-{seed}-{key}": value for name, seed, changes in RUNS
                for key, value in run(name, seed, changes).items()}
     if args.action == "save":

@@ -16,6 +16,8 @@ corner (an exact penalty alone leaves it on either side of the edge).
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 
 from ..geometry import (
@@ -27,11 +29,22 @@ from .base import CostTerms
 
 __all__ = ["PathCost"]
 
+_KERNELS = __package__ + "._continuous_numba"
+# Segment-rectangle tests (particles x iterations x segments x obstacles) from which a run loads
+# the compiled cost when it is not loaded yet. Loading numba and the kernels from numba's cache
+# takes ~0.45 s in a new process; the kernel saves ~25 ns a test over numpy (measured, 2 busy
+# cores: 3 obstacles, 1,000 particles: 1,060 us numpy vs 375 us compiled a call; 10,000: 15.2 vs
+# 4.0 ms), so the import pays from ~2e7 tests: a 100-particle three_obstacles run (8e5) stays in
+# numpy, 10,000 particles x 300 iterations (8e7) compile. Once loaded, the kernels always run:
+# they give the numpy code's bits exactly, so which one ran never shows in a recording.
+COMPILED_FROM = 20_000_000
+
 
 class PathCost:
     """Continuous waypoints joined by straight segments."""
 
-    def __init__(self, scenario: Scenario):
+    def __init__(self, scenario: Scenario, compiled: bool | None = None):
+        """``compiled``: use the numba kernel (True), numpy (False), or pick by problem size (None)."""
         self.start = np.asarray(scenario.start, dtype=float)
         self.goal = np.asarray(scenario.goal, dtype=float)
         self.rects = scenario.obstacle_bounds(inflated=True)
@@ -39,9 +52,19 @@ class PathCost:
         # The obstacles and the outside of the world, for the seams between them; most layouts
         # have none, and then the cost skips the test (measured: 35 us of a 100-particle step).
         self.walls = np.concatenate([self.rects, border_frame(self.box)])
-        self.seams = any(line.size for line in seam_lines(self.walls))
+        self.lines = seam_lines(self.walls)
+        self.seams = any(line.size for line in self.lines)
         self.penalty = scenario.pso.penalty
         self.infeasible_offset = scenario.pso.infeasible_offset
+        settings = scenario.pso
+        self.tests = settings.particles * settings.iterations * (settings.waypoints + 1) * max(len(self.rects), 1)
+        if compiled is None:
+            compiled = _KERNELS in sys.modules or self.tests >= COMPILED_FROM
+        self.use_compiled = compiled
+        if compiled:
+            # Loaded (or compiled, the first time on a machine) here, before a run opens its
+            # recordings and counts its time: not inside the first iteration.
+            self.compiled(np.empty((0, settings.waypoints, 2)))
 
     def paths(self, positions: np.ndarray) -> np.ndarray:
         n, k = positions.shape[:2]
@@ -80,6 +103,21 @@ class PathCost:
         return np.concatenate(points, axis=0)
 
     def __call__(self, positions: np.ndarray) -> CostTerms:
+        return self.compiled(positions) if self.use_compiled else self.numpy(positions)
+
+    def compiled(self, positions: np.ndarray) -> CostTerms:
+        """The terms from the numba kernel: the same bits as :meth:`numpy`, in one pass."""
+        from . import _continuous_numba as kernels  # numba: imported here, not with the module
+
+        positions = np.ascontiguousarray(positions, dtype=float)
+        out = np.empty((4, len(positions)))
+        kernels.path_terms(positions, self.start, self.goal, self.rects, self.box, self.walls, *self.lines,
+                           self.seams, CONTACT_TOLERANCE, out)
+        length, inside, depth, outside = out
+        return self._terms(length, inside, depth, outside)
+
+    def numpy(self, positions: np.ndarray) -> CostTerms:
+        """The terms in numpy: the oracle of :meth:`compiled`."""
         paths = self.paths(positions)
         a, b = paths[:, :-1], paths[:, 1:]
         lengths = segment_lengths(paths)  # (n, K+1)
@@ -91,8 +129,11 @@ class PathCost:
             # their union though in no open interior.
             inside = inside + seam_length(a, b, self.walls).sum(axis=-1)
         outside = outside_length(a, b, self.box).sum(axis=-1)
+        return self._terms(lengths.sum(axis=-1), inside, depth, outside)
+
+    def _terms(self, length: np.ndarray, inside: np.ndarray, depth: np.ndarray, outside: np.ndarray) -> CostTerms:
         return CostTerms(
-            length=lengths.sum(axis=-1),
+            length=length,
             collision=self._violation(inside, inside + depth),
             bounds=self._violation(outside, outside),
             collision_free=(inside <= CONTACT_TOLERANCE) & (outside <= CONTACT_TOLERANCE),

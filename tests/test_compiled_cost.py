@@ -1,0 +1,134 @@
+"""The compiled path cost (psoviz.cost._continuous_numba) against its numpy oracle: every term,
+bit for bit, on random swarms in random worlds (touching, overlapping and flush-with-the-border
+obstacles, waypoints on their edges and seams, outside the world, repeated)."""
+
+from __future__ import annotations
+
+import hashlib
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import psoviz
+from psoviz.cost import PathCost, continuous
+from psoviz.geometry import seam_length
+from helpers import small_scenario
+
+
+def world(rng: np.random.Generator, size: int, count: int, clearance: float) -> psoviz.Scenario:
+    """Integer rectangles (so edges meet, flush with the border or each other), some overlapping."""
+    lo = rng.integers(0, size, size=(count, 2))
+    extent = rng.integers(1, 4, size=(count, 2))
+    hi = np.minimum(lo + extent, size)
+    rects = np.concatenate([lo, hi], axis=1).astype(float)
+    start, goal = free_point(rng, size, rects, clearance), free_point(rng, size, rects, clearance)
+    return psoviz.parse_scenario({
+        "name": "random", "grid": size, "start": start.tolist(), "goal": goal.tolist(),
+        "obstacles": [{"center": [(r[0] + r[2]) / 2, (r[1] + r[3]) / 2], "size": [r[2] - r[0], r[3] - r[1]]}
+                      for r in rects],
+        "robot": {"clearance": clearance},
+        "pso": {"waypoints": int(rng.integers(1, 10)), "particles": 10},
+    })
+
+
+def free_point(rng: np.random.Generator, size: int, rects: np.ndarray, clearance: float) -> np.ndarray:
+    while True:
+        p = rng.uniform(clearance, size - clearance, 2)
+        if not ((rects[:, :2] - clearance <= p) & (p <= rects[:, 2:] + clearance)).all(axis=1).any():
+            return p
+
+
+def swarm(rng: np.random.Generator, n: int, k: int, size: int) -> np.ndarray:
+    """Waypoints on the integer grid (along edges and seams), halves, anywhere, and out of the world."""
+    kind = rng.integers(0, 4, size=(n, k, 1))
+    points = np.where(kind == 0, rng.integers(-1, size + 2, size=(n, k, 2)).astype(float),
+                      np.where(kind == 1, rng.integers(-2, 2 * size + 3, size=(n, k, 2)) / 2,
+                               rng.uniform(-1.0, size + 1.0, size=(n, k, 2))))
+    # Axis-parallel runs: a waypoint that repeats one coordinate of the one before (or both).
+    copy = rng.integers(0, 4, size=(n, k))
+    for axis in (0, 1):
+        take = (copy[:, 1:] == axis) | (copy[:, 1:] == 2)
+        points[:, 1:, axis] = np.where(take, points[:, :-1, axis], points[:, 1:, axis])
+    return points
+
+
+def assert_same_terms(cost: PathCost, positions: np.ndarray) -> None:
+    ours, oracle = cost.compiled(positions), cost.numpy(positions)
+    for name in ("length", "collision", "bounds", "collision_free"):
+        np.testing.assert_array_equal(getattr(ours, name), getattr(oracle, name), err_msg=name)
+    np.testing.assert_allclose(ours.total, oracle.total, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_the_compiled_cost_gives_the_numpy_bits_in_random_worlds(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    size = int(rng.integers(4, 13))
+    scenario = world(rng, size, int(rng.integers(0, 9)), clearance=[0.0, 0.25][seed % 2])
+    cost = PathCost(scenario)
+    assert_same_terms(cost, swarm(rng, 200, scenario.pso.waypoints, size))
+
+
+def test_some_random_worlds_have_seams_and_the_swarms_run_along_them() -> None:
+    worlds = segments = 0
+    for seed in range(40):  # the draws of the test above
+        rng = np.random.default_rng(seed)
+        size = int(rng.integers(4, 13))
+        scenario = world(rng, size, int(rng.integers(0, 9)), clearance=[0.0, 0.25][seed % 2])
+        cost = PathCost(scenario)
+        paths = cost.paths(swarm(rng, 200, scenario.pso.waypoints, size))
+        on = seam_length(paths[:, :-1], paths[:, 1:], cost.walls) > 0
+        worlds, segments = worlds + on.any(), segments + on.sum()
+    assert worlds >= 10 and segments >= 100
+
+
+def test_many_obstacles_take_numpy_s_blocked_pairwise_sum() -> None:
+    rng = np.random.default_rng(7)
+    scenario = world(rng, 30, 60, clearance=0.0)  # 60 obstacles x up to 10 segments: over 128 a particle
+    cost = PathCost(scenario.with_pso(waypoints=9))
+    assert len(cost.rects) * 10 > 128
+    assert_same_terms(cost, swarm(rng, 300, 9, 30))
+
+
+def test_the_shipped_scenarios_get_the_numpy_bits() -> None:
+    rng = np.random.default_rng(0)
+    for name in ("three_obstacles", "narrow_gap", "trap", "scattered", "no_obstacle"):
+        scenario = small_scenario(10, 10, name)
+        box = scenario.free_box()
+        assert_same_terms(PathCost(scenario), rng.uniform(box[:2] - 1, box[2:] + 1, (500, scenario.pso.waypoints, 2)))
+
+
+def states(scenario: psoviz.Scenario) -> str:
+    digest = hashlib.sha256()
+
+    def observe(state) -> None:
+        for array in (state.positions, state.velocities, state.costs, state.pbest_positions, state.pbest_costs):
+            digest.update(np.ascontiguousarray(array).tobytes())
+
+    psoviz.plan(scenario, seed=3, observers=[observe])
+    return digest.hexdigest()
+
+
+def test_a_run_is_the_same_with_the_compiled_cost_and_with_numpy(monkeypatch: pytest.MonkeyPatch) -> None:
+    scenario = small_scenario(60, 80, "trap")
+    monkeypatch.setattr(continuous, "COMPILED_FROM", 0)
+    compiled = states(scenario)
+    monkeypatch.setattr(continuous, "COMPILED_FROM", 10**30)
+    monkeypatch.setattr(continuous, "_KERNELS", "psoviz.cost.not_loaded")
+    assert states(scenario) == compiled
+
+
+def test_the_cost_picks_by_problem_size() -> None:
+    assert PathCost(small_scenario(100, 300)).tests < continuous.COMPILED_FROM
+    assert PathCost(small_scenario(10_000, 300)).tests >= continuous.COMPILED_FROM
+
+
+@pytest.mark.slow
+def test_a_small_run_in_a_new_process_does_not_load_numba() -> None:
+    code = ("import sys, psoviz; from psoviz.cost import make_cost; import numpy as np\n"
+            "s = psoviz.load_scenario(sys.argv[1]); c = make_cost(s); c(np.zeros((3, s.pso.waypoints, 2)))\n"
+            "assert 'numba' not in sys.modules\n")
+    from helpers import SCENARIOS
+
+    subprocess.run([sys.executable, "-c", code, str(SCENARIOS / "three_obstacles.yaml")], check=True, timeout=60)
