@@ -31,6 +31,7 @@ snapshot an observer can keep.
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, replace
 from functools import cached_property
 from typing import NamedTuple
@@ -306,6 +307,8 @@ def move(
     """
     x, v, pbest, tau = state.positions, state.velocities, state.pbest_positions, state.gbest_index
     r1, r2, r3 = _uniforms(x.shape, settings.gcpso, rng)
+    if _COST_KERNELS in sys.modules:
+        return _compiled_move(state, settings, omega, limits, (r1, r2, r3), subswarms)
     velocities = velocity(v, x, pbest, _social(state, subswarms), r1, r2, omega, settings.c1, settings.c2)
     if settings.gcpso:
         velocities[tau] = perturbed_velocity(v[tau], x[tau], pbest[tau], r3, omega, state.rho)
@@ -317,6 +320,29 @@ def move(
     positions = np.maximum(moved, limits.lower)
     np.minimum(positions, limits.upper, out=positions)
     np.putmask(velocities, positions != moved, 0.0)
+    return positions, velocities
+
+
+# The compiled move runs when the compiled path cost does (PathCost loads it for large problems):
+# then numba is loaded and the kernel's cache costs little more. The same bits as numpy's move.
+_COST_KERNELS = "psoviz.cost._continuous_numba"
+
+
+def _compiled_move(
+    state: SwarmState, settings: PSOSettings, omega: float, limits: SwarmLimits, draws: tuple, subswarms: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`move` by :mod:`psoviz._pso_numba`, on the same random numbers ``draws`` (r1, r2, r3)."""
+    from . import _pso_numba  # numba: imported here, not with the module
+
+    x = state.positions
+    r1, r2, r3 = draws
+    social = np.broadcast_to(_social(state, subswarms), x.shape)
+    tau = state.gbest_index if settings.gcpso else -1
+    positions, velocities = np.empty_like(x), np.empty_like(x)
+    _pso_numba.move(x, state.velocities, state.pbest_positions, social, r1, r2,
+                    r3 if r3 is not None else np.zeros(x.shape[1:]), tau, float(state.rho), float(omega),
+                    float(settings.c1), float(settings.c2), limits.velocity_low, limits.velocity_high,
+                    limits.lower, limits.upper, positions, velocities)
     return positions, velocities
 
 

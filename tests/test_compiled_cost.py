@@ -7,6 +7,7 @@ from __future__ import annotations
 import hashlib
 import subprocess
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -132,3 +133,25 @@ def test_a_small_run_in_a_new_process_does_not_load_numba() -> None:
     from helpers import SCENARIOS
 
     subprocess.run([sys.executable, "-c", code, str(SCENARIOS / "three_obstacles.yaml")], check=True, timeout=60)
+
+
+@pytest.mark.parametrize(("gcpso", "subswarms"), [(True, 1), (False, 1), (True, 4), (False, 3)])
+def test_the_compiled_move_gives_numpy_s_bits(monkeypatch: pytest.MonkeyPatch, gcpso: bool, subswarms: int) -> None:
+    from psoviz import pso
+
+    scenario = small_scenario(300, 50, "trap", gcpso=gcpso, subswarms=subswarms)
+    settings, box = scenario.pso, scenario.free_box()
+    cost = PathCost(scenario, compiled=False)
+    state = pso.initialize(settings, cost, box, scenario.start, scenario.goal, np.random.default_rng(5))
+    rng = np.random.default_rng(6)
+    # Wild velocities and positions too: clamped at v_max and at the border, waypoints stopped.
+    state = replace(state, velocities=rng.normal(0, 5, state.positions.shape),
+                        pbest_positions=rng.uniform(box[:2] - 3, box[2:] + 3, state.positions.shape))
+    limits = pso.SwarmLimits.of(settings, box, state.positions.shape)
+    moves = []
+    for loaded in (False, True):
+        monkeypatch.setattr(pso, "_COST_KERNELS", "psoviz.cost._continuous_numba" if loaded else "not loaded")
+        moves.append(pso.move(state, settings, 0.7, limits, np.random.default_rng(7), subswarms))
+    for numpy_array, compiled_array in zip(*moves):
+        np.testing.assert_array_equal(compiled_array, numpy_array)
+    assert (moves[0][1] == 0).any() and (np.abs(moves[0][1]) == limits.velocity_high).any()
