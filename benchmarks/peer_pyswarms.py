@@ -12,6 +12,12 @@ second of each, their ratio, and the median gap to the exact optimum.
 Both spend most of an iteration in that shared path cost, so a second table
 times the optimizers' own work per iteration: the same loop on a trivial cost
 (the sphere function), 100, 1,000 and 10,000 particles.
+
+    python benchmarks/peer_pyswarms.py --scaling [--repeats 7]
+
+Whole runs instead, by swarm size (three_obstacles, 200 iterations each, no early stop):
+``psoviz.plan`` with the compiled path cost against GlobalBestPSO on the same cost, once in numpy
+(as psoviz computed it before) and once compiled; runs interleaved, medians of ms per iteration.
 """
 
 from __future__ import annotations
@@ -94,14 +100,51 @@ def core_only(particles: int, iterations: int = 200) -> tuple[float, float]:
     return ours, (time.perf_counter() - began) / iterations
 
 
+def scaling_row(particles: int, repeats: int, iterations: int = 200) -> tuple[float, float, float]:
+    """Median seconds per iteration: psoviz (compiled cost), pyswarms (numpy cost), pyswarms (compiled)."""
+    from psoviz.cost import continuous
+
+    scenario = psoviz.load_scenario(ROOT / "scenarios" / "three_obstacles.yaml").with_pso(
+        particles=particles, iterations=iterations, patience=10**6)
+    ours, numpy_cost, compiled_cost = [], [], []
+    for seed in range(repeats):  # interleaved: the machine's load falls on all three alike
+        continuous.COMPILED_FROM = 0
+        r = psoviz.plan(scenario, seed=seed)
+        ours.append(r.seconds / (r.iterations + 1))
+        compiled_cost.append(pyswarms_run(scenario, seed, iterations)[0])
+        continuous.COMPILED_FROM, kernels = 10**30, continuous._KERNELS
+        continuous._KERNELS = "not loaded"  # the numpy cost although the kernels are loaded
+        numpy_cost.append(pyswarms_run(scenario, seed, iterations)[0])
+        continuous._KERNELS = kernels
+    return float(np.median(ours)), float(np.median(numpy_cost)), float(np.median(compiled_cost))
+
+
+def scaling(repeats: int) -> None:
+    from psoviz.cost import continuous
+
+    continuous.COMPILED_FROM = 0
+    psoviz.plan(psoviz.load_scenario(ROOT / "scenarios" / "three_obstacles.yaml"), seed=0)  # loads the kernels
+    print(f"{'particles':>10} {'psoviz ms':>10} {'pyswarms ms':>12} {'ratio':>7} {'pyswarms ms':>12} {'ratio':>7}")
+    print(f"{'':>10} {'(compiled)':>10} {'(numpy cost)':>12} {'':>7} {'(compiled)':>12}")
+    for particles in (100, 1000, 10_000):
+        ours, numpy_cost, compiled_cost = scaling_row(particles, repeats if particles < 10_000 else max(repeats // 2, 1))
+        print(f"{particles:>10} {ours * 1e3:>10.3f} {numpy_cost * 1e3:>12.3f} {numpy_cost / ours:>6.2f}x "
+              f"{compiled_cost * 1e3:>12.3f} {compiled_cost / ours:>6.2f}x", flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--scaling", action="store_true", help="whole runs by swarm size (100 to 10,000)")
+    parser.add_argument("--repeats", type=int, default=7, help="runs of each in --scaling (half at 10,000)")
     parser.add_argument("scenarios", nargs="*", default=SCENARIOS)
     args = parser.parse_args()
     logging.getLogger("pyswarms").setLevel(logging.ERROR)
     # pyswarms' reporter writes report.log into the working directory: not into the checkout.
     os.chdir(tempfile.mkdtemp(prefix="psoviz-peer-"))
+    if args.scaling:
+        scaling(args.repeats)
+        return
     print(f"{'scenario':16} {'psoviz it/s':>11} {'pyswarms it/s':>13} {'speed ratio':>11} "
           f"{'psoviz gap':>10} {'pyswarms gap':>12} {'psoviz free':>11} {'pyswarms free':>13}")
     for name in args.scenarios:
