@@ -31,10 +31,11 @@ def _minimum(a, b):
 def move(x, v, pbest, social, r1, r2, r3, tau, rho, omega, c1, c2, low, high, lower, upper, positions, velocities):
     """pso.move into ``positions`` and ``velocities`` ``(n, K, 2)``; ``tau`` < 0 without GCPSO.
 
-    ``social``: ``(n, K, 2)`` (a broadcast gbest too); ``low`` ... ``upper``: SwarmLimits' arrays.
+    ``social``: ``(n, K, 2)``, or gbest's ``(1, K, 2)`` for all; ``low`` ... ``upper``: SwarmLimits' arrays.
     """
     n, k = x.shape[0], x.shape[1]
     for p in range(n):
+        sp = p if social.shape[0] > 1 else 0
         for j in range(k):
             for d in range(2):
                 xi, vi = x[p, j, d], v[p, j, d]
@@ -42,7 +43,7 @@ def move(x, v, pbest, social, r1, r2, r3, tau, rho, omega, c1, c2, low, high, lo
                     w = (pbest[p, j, d] - xi) + omega * vi + rho * (1.0 - 2.0 * r3[j, d])
                 else:  # eq. (3)
                     w = (omega * vi + (c1 * r1[p, j, d]) * (pbest[p, j, d] - xi)
-                         + (c2 * r2[p, j, d]) * (social[p, j, d] - xi))
+                         + (c2 * r2[p, j, d]) * (social[sp, j, d] - xi))
                 w = _minimum(_maximum(w, low[p, j, d]), high[p, j, d])
                 moved = xi + w  # eq. (4)
                 at = _minimum(_maximum(moved, lower[p, j, d]), upper[p, j, d])

@@ -336,7 +336,8 @@ def _compiled_move(
 
     x = state.positions
     r1, r2, r3 = draws
-    social = np.broadcast_to(_social(state, subswarms), x.shape)
+    social = _social(state, subswarms)
+    social = social[None] if social.ndim == 2 else social
     tau = state.gbest_index if settings.gcpso else -1
     positions, velocities = np.empty_like(x), np.empty_like(x)
     _pso_numba.move(x, state.velocities, state.pbest_positions, social, r1, r2,

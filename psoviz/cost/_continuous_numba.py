@@ -215,8 +215,9 @@ def _seam(ax, ay, bx, by, walls, lines_x, lines_y, cuts, widths):
 
 
 @njit(**_JIT)
-def path_terms(positions, start, goal, rects, box, walls, lines_x, lines_y, seams, tolerance, out):
-    """PathCost's sums per particle into ``out`` (4, n): length, inside (seams included), escape depth, outside."""
+def path_terms(positions, start, goal, rects, box, walls, lines_x, lines_y, seams, tolerance, penalty, offset,
+               out, free):
+    """PathCost's terms per particle: ``out`` (3, n) length, collision, bounds; ``free`` (n,) bool."""
     n, k = positions.shape[0], positions.shape[1]
     s, m = k + 1, rects.shape[0]
     lengths, outside, seam = np.empty(s), np.empty(s), np.empty(s)
@@ -239,8 +240,11 @@ def path_terms(positions, start, goal, rects, box, walls, lines_x, lines_y, seam
             if seams:
                 seam[j] = _seam(ax, ay, bx, by, walls, lines_x, lines_y, cuts, widths)
         out[0, p] = _sum(lengths, s)
-        out[1, p] = _sum(inside, s * m)
+        within = _sum(inside, s * m)
         if seams:
-            out[1, p] = out[1, p] + _sum(seam, s)
-        out[2, p] = _sum(depth, s * m)
-        out[3, p] = _sum(outside, s)
+            within = within + _sum(seam, s)
+        away = _sum(outside, s)
+        # PathCost._terms: where(length > tolerance, penalty * severity + offset, 0.0)
+        out[1, p] = penalty * (within + _sum(depth, s * m)) + offset if within > tolerance else 0.0
+        out[2, p] = penalty * away + offset if away > tolerance else 0.0
+        free[p] = within <= tolerance and away <= tolerance

@@ -110,11 +110,11 @@ class PathCost:
         from . import _continuous_numba as kernels  # numba: imported here, not with the module
 
         positions = np.ascontiguousarray(positions, dtype=float)
-        out = np.empty((4, len(positions)))
+        out, free = np.empty((3, len(positions))), np.empty(len(positions), dtype=bool)
         kernels.path_terms(positions, self.start, self.goal, self.rects, self.box, self.walls, *self.lines,
-                           self.seams, CONTACT_TOLERANCE, out)
-        length, inside, depth, outside = out
-        return self._terms(length, inside, depth, outside)
+                           self.seams, CONTACT_TOLERANCE, float(self.penalty), float(self.infeasible_offset), out,
+                           free)
+        return CostTerms(length=out[0], collision=out[1], bounds=out[2], collision_free=free)
 
     def numpy(self, positions: np.ndarray) -> CostTerms:
         """The terms in numpy: the oracle of :meth:`compiled`."""
