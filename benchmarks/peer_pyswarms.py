@@ -16,8 +16,9 @@ times the optimizers' own work per iteration: the same loop on a trivial cost
     python benchmarks/peer_pyswarms.py --scaling [--repeats 7]
 
 Whole runs instead, by swarm size (three_obstacles, 200 iterations each, no early stop):
-``psoviz.plan`` with the compiled path cost against GlobalBestPSO on the same cost, once in numpy
-(as psoviz computed it before) and once compiled; runs interleaved, medians of ms per iteration.
+``psoviz.plan`` with the compiled path cost and move, and all in numpy (as before the kernels),
+against GlobalBestPSO on the same cost, once in numpy and once compiled; runs interleaved, medians
+of ms per iteration; the ratios are pyswarms' time over compiled psoviz's.
 """
 
 from __future__ import annotations
@@ -100,36 +101,41 @@ def core_only(particles: int, iterations: int = 200) -> tuple[float, float]:
     return ours, (time.perf_counter() - began) / iterations
 
 
-def scaling_row(particles: int, repeats: int, iterations: int = 200) -> tuple[float, float, float]:
-    """Median seconds per iteration: psoviz (compiled cost), pyswarms (numpy cost), pyswarms (compiled)."""
+def _numpy_only(on: bool) -> None:
+    """Make psoviz's cost and move run in numpy although the kernels are loaded (or undo that)."""
     from psoviz.cost import continuous
 
+    continuous.COMPILED_FROM = 10**30 if on else 0
+    continuous._KERNELS = "not loaded" if on else "psoviz.cost._continuous_numba"
+    pso._COST_KERNELS = continuous._KERNELS
+
+
+def scaling_row(particles: int, repeats: int, iterations: int = 200) -> list[float]:
+    """Median seconds per iteration: psoviz compiled, psoviz numpy, pyswarms on the numpy, on the compiled cost."""
     scenario = psoviz.load_scenario(ROOT / "scenarios" / "three_obstacles.yaml").with_pso(
         particles=particles, iterations=iterations, patience=10**6)
-    ours, numpy_cost, compiled_cost = [], [], []
-    for seed in range(repeats):  # interleaved: the machine's load falls on all three alike
-        continuous.COMPILED_FROM = 0
-        r = psoviz.plan(scenario, seed=seed)
-        ours.append(r.seconds / (r.iterations + 1))
-        compiled_cost.append(pyswarms_run(scenario, seed, iterations)[0])
-        continuous.COMPILED_FROM, kernels = 10**30, continuous._KERNELS
-        continuous._KERNELS = "not loaded"  # the numpy cost although the kernels are loaded
-        numpy_cost.append(pyswarms_run(scenario, seed, iterations)[0])
-        continuous._KERNELS = kernels
-    return float(np.median(ours)), float(np.median(numpy_cost)), float(np.median(compiled_cost))
+    times: list[list[float]] = [[], [], [], []]
+    for seed in range(repeats):  # interleaved: the machine's load falls on all four alike
+        for column, numpy_only in enumerate((False, True)):
+            _numpy_only(numpy_only)
+            r = psoviz.plan(scenario, seed=seed)
+            times[column].append(r.seconds / (r.iterations + 1))
+            times[2 + (not numpy_only)].append(pyswarms_run(scenario, seed, iterations)[0])
+    _numpy_only(False)
+    return [float(np.median(t)) for t in times]
 
 
 def scaling(repeats: int) -> None:
-    from psoviz.cost import continuous
-
-    continuous.COMPILED_FROM = 0
+    _numpy_only(False)
     psoviz.plan(psoviz.load_scenario(ROOT / "scenarios" / "three_obstacles.yaml"), seed=0)  # loads the kernels
-    print(f"{'particles':>10} {'psoviz ms':>10} {'pyswarms ms':>12} {'ratio':>7} {'pyswarms ms':>12} {'ratio':>7}")
-    print(f"{'':>10} {'(compiled)':>10} {'(numpy cost)':>12} {'':>7} {'(compiled)':>12}")
+    print(f"{'particles':>10} {'psoviz ms':>10} {'psoviz ms':>10} {'pyswarms ms':>12} {'ratio':>7} "
+          f"{'pyswarms ms':>12} {'ratio':>7}")
+    print(f"{'':>10} {'(compiled)':>10} {'(numpy)':>10} {'(numpy cost)':>12} {'':>7} {'(compiled)':>12}")
     for particles in (100, 1000, 10_000):
-        ours, numpy_cost, compiled_cost = scaling_row(particles, repeats if particles < 10_000 else max(repeats // 2, 1))
-        print(f"{particles:>10} {ours * 1e3:>10.3f} {numpy_cost * 1e3:>12.3f} {numpy_cost / ours:>6.2f}x "
-              f"{compiled_cost * 1e3:>12.3f} {compiled_cost / ours:>6.2f}x", flush=True)
+        ours, ours_numpy, numpy_cost, compiled_cost = scaling_row(
+            particles, repeats if particles < 10_000 else max(repeats // 2, 1))
+        print(f"{particles:>10} {ours * 1e3:>10.3f} {ours_numpy * 1e3:>10.3f} {numpy_cost * 1e3:>12.3f} "
+              f"{numpy_cost / ours:>6.2f}x {compiled_cost * 1e3:>12.3f} {compiled_cost / ours:>6.2f}x", flush=True)
 
 
 def main() -> None:
