@@ -31,11 +31,13 @@ __all__ = ["PathCost"]
 
 _KERNELS = __package__ + "._continuous_numba"
 # Segment-rectangle tests (particles x iterations x segments x obstacles) from which a run loads
-# the compiled cost when it is not loaded yet. Loading numba and the kernels from numba's cache
-# takes ~0.45 s in a new process; the kernel saves ~25 ns a test over numpy (measured, 2 busy
-# cores: 3 obstacles, 1,000 particles: 1,060 us numpy vs 375 us compiled a call; 10,000: 15.2 vs
-# 4.0 ms), so the import pays from ~2e7 tests: a 100-particle three_obstacles run (8e5) stays in
-# numpy, 10,000 particles x 300 iterations (8e7) compile. Once loaded, the kernels always run:
+# the compiled cost (and with it the compiled move, see pso.move) when it is not loaded yet.
+# In a new process numba's import and the kernels' cache cost ~0.5-1 s (measured on 2 busy cores:
+# numba 0.37-0.44 s, the cost kernel from cache 0.6 s); a test is ~25-30 ns cheaper compiled
+# (3 obstacles: 1,060 vs 300-375 us a call at 1,000 particles, 15.2 vs 4.0 ms at 10,000). So the
+# load pays from ~2e7 tests. Whole `psoviz run three_obstacles.yaml` (300 iterations, no
+# recordings, 3 runs each): 100 particles (8e5 tests) 0.92-0.99 s in numpy vs 1.43-1.66 s with
+# the kernels; 10,000 particles (8e7) 7.0-10.6 s vs 4.5-5.3 s. Once loaded the kernels always run:
 # they give the numpy code's bits exactly, so which one ran never shows in a recording.
 COMPILED_FROM = 20_000_000
 
