@@ -126,13 +126,17 @@ def test_the_cost_picks_by_problem_size() -> None:
 
 
 @pytest.mark.slow
-def test_a_small_run_in_a_new_process_does_not_load_numba() -> None:
+@pytest.mark.parametrize(("particles", "loaded"), [(100, False), (10_000, True)])
+def test_a_new_process_loads_numba_only_for_a_large_problem(particles: int, loaded: bool) -> None:
     code = ("import sys, psoviz; from psoviz.cost import make_cost; import numpy as np\n"
-            "s = psoviz.load_scenario(sys.argv[1]); c = make_cost(s); c(np.zeros((3, s.pso.waypoints, 2)))\n"
-            "assert 'numba' not in sys.modules\n")
+            "s = psoviz.load_scenario(sys.argv[1]).with_pso(particles=int(sys.argv[2]))\n"
+            "c = make_cost(s); c(np.zeros((3, s.pso.waypoints, 2)))\n"
+            "print('numba' in sys.modules, 'psoviz.cost._continuous_numba' in sys.modules)\n")
     from helpers import SCENARIOS
 
-    subprocess.run([sys.executable, "-c", code, str(SCENARIOS / "three_obstacles.yaml")], check=True, timeout=60)
+    out = subprocess.run([sys.executable, "-c", code, str(SCENARIOS / "three_obstacles.yaml"), str(particles)],
+                         check=True, timeout=120, capture_output=True, text=True).stdout
+    assert out.split() == [str(loaded)] * 2
 
 
 @pytest.mark.parametrize(("gcpso", "subswarms"), [(True, 1), (False, 1), (True, 4), (False, 3)])
