@@ -20,7 +20,8 @@ PACKAGE = ROOT / "psoviz"
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("core", ("errors", "events", "interrupts", "text", "untrusted", "budget", "validation", "scenario",
               "scenario_yaml", "geometry",
-              "grid", "cost", "visibility", "_visibility_numba", "reference", "pso", "planner", "_version")),
+              "grid", "cost", "visibility", "_visibility_numba", "reference", "_pso_numba", "pso", "planner",
+              "_version")),
     ("formats", ("outputs", "rerun_binary", "formats")),
     ("viewer", ("children", "render")),
     ("workflows", ("run", "sweep", "gallery", "testing", "pytest_plugin", "notebook")),
