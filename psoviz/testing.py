@@ -51,7 +51,7 @@ SOURCE_ROOT = Path(__file__).resolve().parent.parent  # the checkout, for an edi
 GOLDEN_DIR = SOURCE_ROOT / "recordings" / "golden"
 SCENARIO_DIR = SOURCE_ROOT / "scenarios"
 GOLDEN_SCENARIOS = ("no_obstacle", "one_obstacle", "two_obstacles", "three_obstacles")  # the paper's four
-GOLDEN_PSO: dict[str, Any] = {"particles": 30, "iterations": 60}  # small: ~0.7 MB per golden
+GOLDEN_PSO: dict[str, Any] = {"particles": 30, "iterations": 60}  # small: ~1.1 MB per golden
 GOLDEN_COMPRESSION = "zstd"  # ~15 % smaller than lz4 on float64 swarms
 REGENERATE_COMMAND = "python -m psoviz.testing regenerate"
 

@@ -31,6 +31,10 @@ def standard_records(path: Path, topics: Iterable[str] | None = None) -> Iterato
             yield channel.topic, message.log_time // S.MCAP_NS_PER_ITERATION, _to_data(schema.name, decoded)
 
 
+# FieldDescriptor.TYPE_FIXED64, TYPE_FIXED32, TYPE_SFIXED32, TYPE_SFIXED64 -> what psoviz's decoder gives
+_FIXED_INTEGERS = {6: "<u8", 7: "<u4", 15: "<i4", 16: "<i8"}
+
+
 def _is_repeated(field: Any) -> bool:
     flag = getattr(field, "is_repeated", None)
     return bool(flag) if flag is not None else field.label == field.LABEL_REPEATED
@@ -45,6 +49,8 @@ def _message_dict(message: Any) -> dict[str, Any]:
                 out[field.name] = [_message_dict(v) for v in value]
             elif field.type in (field.TYPE_DOUBLE, field.TYPE_FLOAT):
                 out[field.name] = np.array(value, dtype=np.float64 if field.type == field.TYPE_DOUBLE else np.float32)
+            elif field.type in _FIXED_INTEGERS:  # packed fixed-width integers (e.g. LinePrimitive.indices)
+                out[field.name] = np.array(value, dtype=_FIXED_INTEGERS[field.type])
             elif field.type == field.TYPE_ENUM:
                 out[field.name] = [field.enum_type.values_by_number[v].name for v in value]
             else:

@@ -150,12 +150,12 @@ class ProtoTypes:
                 out[f.name] = value
         for name, values in lists.items():
             f = next(x for x in fields.values() if x.name == name)
-            out[name] = np.array(values, dtype=_FIXED[f.type]) if f.type in (_DOUBLE, _FLOAT) else values
+            out[name] = np.array(values, dtype=_FIXED[f.type]) if f.type in _FIXED else values
         return out
 
     def _default(self, f: _Field) -> Any:
         if f.repeated:
-            return np.zeros(0, dtype=_FIXED[f.type]) if f.type in (_DOUBLE, _FLOAT) else []
+            return np.zeros(0, dtype=_FIXED[f.type]) if f.type in _FIXED else []  # arrays, as when packed
         if f.type == _MESSAGE:
             return None
         if f.type == _STRING:

@@ -40,6 +40,11 @@ _OPTIMUM_RGBA = np.frombuffer(bytes([60, 200, 90, 255]), "<u4")[0]
 _START_RGBA = np.frombuffer(bytes([255, 255, 255, 255]), "<u4")[0]
 _GOAL_RGBA = np.frombuffer(bytes([255, 255, 255, 255]), "<u4")[0]
 _GBEST_LINE_RGBA = (1.0, 0.85, 0.1, 1.0)  # the global best's LINE_STRIP in the SceneUpdate
+# The swarm's SceneUpdate lines (Foxglove): as the waypoint colours, paler for personal bests.
+_FREE_LINE_RGBA = (0.35, 0.75, 1.0, 0.6)
+_COLLIDING_LINE_RGBA = (0.84, 0.15, 0.16, 0.6)
+_PBEST_LINE_RGBA = (0.7, 0.7, 0.7, 0.35)
+_VELOCITY_LINE_RGBA = (0.6, 1.0, 0.6, 0.8)
 
 
 @functools.lru_cache(maxsize=4096)  # keys, lengths and iteration numbers repeat
@@ -140,6 +145,9 @@ class Encoders:
             ("particle", 16, uint32), ("red", 20, uint8), ("green", 21, uint8), ("blue", 22, uint8), ("alpha", 23, uint8),
         ]
         constant = PointCloud(frame_id=S.SCENE_FRAME, point_stride=24)
+        # pose.position present though zero: proto3 drops an unset submessage, and Rerun's MCAP
+        # converter then writes rows its own verifier rejects ("Expected non-nullable data").
+        constant.pose.position.SetInParent()
         constant.pose.orientation.w = 1.0
         constant.fields.extend(self.fg["PackedElementField"](name=n, offset=o, type=t) for n, o, t in fields)
         self._cloud_constant = constant.SerializeToString()
@@ -373,6 +381,73 @@ class Encoders:
             + self._gbest_entity_ids + _length_delimited(11, line)
         )
         return _length_delimited(2, entity)
+
+
+    def polylines_scene(self, iteration: int, entity_id: str, groups: list[tuple[np.ndarray, tuple[float, ...]]],
+                        thickness: float) -> bytes:
+        """A foxglove.SceneUpdate of one entity whose lines are ``groups`` of polylines ``(m, P, 2)``, one
+        colour per group, each group one LINE_LIST over shared vertices (``indices``), encoded by hand.
+
+        One LinePrimitive per group rather than one per particle: a message is ~20 bytes per
+        vertex and 8 per segment, and building 100 x 300 Protobuf objects per iteration in
+        Python would cost seconds (docs/recording-format.md has the measurements).
+        """
+        seconds, nanos = divmod(iteration * S.MCAP_NS_PER_ITERATION, 1_000_000_000)
+        lines = []
+        for polylines, rgba in groups:
+            if not len(polylines):
+                continue
+            m, p = polylines.shape[:2]
+            rgba_bytes = b"".join(_double(field, c) for field, c in enumerate(rgba, 1))
+            head = _uint(1, 2) + self._gbest_line_pose + _double(3, thickness)  # type LINE_LIST (2)
+            lines.append(_length_delimited(11, head + _points3(polylines.reshape(m * p, 2))
+                                           + _length_delimited(6, rgba_bytes) + _segment_indices(m, p)))
+        entity = (
+            _length_delimited(1, _uint(1, seconds) + _uint(2, nanos))
+            + _length_delimited(2, S.SCENE_FRAME.encode()) + _length_delimited(3, entity_id.encode())
+            + b"".join(lines)
+        )
+        return _length_delimited(2, entity)
+
+    def swarm_scenes(self, state: SwarmState, cost: Any, thickness: float, pbests: bool = True) -> list[tuple[str, bytes]]:
+        """The swarm for Foxglove's 3D panel: current paths (free / colliding), velocities and, when
+        ``pbests``, the personal bests' paths (the recorder asks only when one of them moved)."""
+        i, free = state.iteration, np.asarray(state.terms.collision_free, bool)
+        paths = cost.paths(state.positions)
+        tips = np.stack([state.positions, state.positions + state.velocities], axis=2).reshape(-1, 2, 2)
+        scenes = [
+            (S.TOPIC_SCENE_PATHS, self.polylines_scene(
+                i, "swarm/paths", [(paths[free], _FREE_LINE_RGBA), (paths[~free], _COLLIDING_LINE_RGBA)], thickness)),
+            (S.TOPIC_SCENE_VELOCITIES, self.polylines_scene(
+                i, "swarm/velocities", [(tips, _VELOCITY_LINE_RGBA)], thickness * 0.7)),
+        ]
+        if pbests:
+            groups = [(cost.paths(state.pbest_positions), _PBEST_LINE_RGBA)]
+            scenes.append((S.TOPIC_SCENE_PBESTS, self.polylines_scene(i, "swarm/pbests", groups, thickness)))
+        return scenes
+
+
+_POINT3 = np.dtype([("key", "u1"), ("size", "u1"), ("kx", "u1"), ("x", "<f8"), ("ky", "u1"), ("y", "<f8")])
+
+
+def _points3(xy: np.ndarray) -> bytes:
+    """``repeated foxglove.Point3 points = 5`` for rows ``(x, y)``: 20 bytes each, built in one numpy pass.
+
+    x and y are written even when zero (legal proto3, decoded the same), z is left out (0).
+    """
+    out = np.empty(len(xy), _POINT3)
+    out["key"], out["size"], out["kx"], out["ky"] = 0x2A, 18, 0x09, 0x11  # field 5 length 18; x = 1, y = 2 doubles
+    out["x"], out["y"] = xy[:, 0], xy[:, 1]
+    return out.tobytes()
+
+
+def _segment_indices(polylines: int, points: int) -> bytes:
+    """``repeated fixed32 indices = 8`` (packed): each polyline's consecutive vertex pairs, for a LINE_LIST."""
+    if points <= 2:  # a LINE_LIST draws vertex pairs (0, 1), (2, 3), ... by itself
+        return b""
+    starts = (np.arange(polylines)[:, None] * points + np.arange(points - 1)[None, :]).ravel()
+    pairs = np.stack([starts, starts + 1], axis=1).astype("<u4").tobytes()
+    return _key(8, 2) + _varint(len(pairs)) + pairs
 
 
 def _box(xmin: float, ymin: float, xmax: float, ymax: float) -> np.ndarray:

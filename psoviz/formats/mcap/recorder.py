@@ -34,6 +34,8 @@ import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, BinaryIO
 
+import numpy as np
+
 from ...errors import InputError, RecordingError
 from ...events import Event, EventKind
 from ...interrupts import HeldInterrupts, signals_deferred
@@ -88,6 +90,7 @@ class McapRecorder:
         self._last_leader: tuple[int, float] | None = None  # (gbest index, gbest cost) last drawn
         self._gbest_path: Any = None  # its route: a personal best moves only when its cost falls
         self._cost: Any = None
+        self._pbest_costs: Any = None  # the personal bests' costs when their scene was last written
         self._interrupts = HeldInterrupts()
         self._group = group if group is not None else CommitGroup()
 
@@ -158,6 +161,7 @@ class McapRecorder:
         if whole:
             messages.append((S.TOPIC_SWARM, enc.swarm_parts(state)))
             messages.append((S.TOPIC_POINTS, enc.points_parts(state)))
+            messages.extend(self._scenes(state))
         leader = (state.gbest_index, state.gbest_cost)
         changed = leader != self._last_leader
         if changed:
@@ -174,6 +178,14 @@ class McapRecorder:
         self._iterations.saw(i, whole)
         self._last_leader = leader
         self._commit(i, messages)
+
+    def _scenes(self, state: SwarmState) -> list[tuple[str, Any]]:
+        """The swarm's SceneUpdates; the personal bests only when one of them improved since the last
+        (they stay put for many iterations late in a run: about a third of the file otherwise)."""
+        costs = state.pbest_costs
+        moved = self._pbest_costs is None or not np.array_equal(costs, self._pbest_costs)
+        self._pbest_costs = np.array(costs, copy=True)
+        return self._enc.swarm_scenes(state, self._cost, self._thickness * 0.5, pbests=moved)
 
     def close(self, result: Result | None) -> None:
         if self._closed:
@@ -213,7 +225,8 @@ class McapRecorder:
             self._write(final, whole=True)
         elif swarm:
             self._iterations.saw_whole(i)
-            self._commit(i, [(S.TOPIC_SWARM, enc.swarm_parts(final)), (S.TOPIC_POINTS, enc.points_parts(final))])
+            self._commit(i, [(S.TOPIC_SWARM, enc.swarm_parts(final)), (S.TOPIC_POINTS, enc.points_parts(final)),
+                             *self._scenes(final)])
         closing = (
             Event(EventKind.RUN_INTERRUPTED,
                   f"run interrupted at iteration {result.iterations}: the recording is incomplete")

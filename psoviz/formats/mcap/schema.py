@@ -25,6 +25,10 @@ TOPIC_SCENE_GBEST = "/psoviz/scene/gbest"  # foxglove.SceneUpdate, whenever the 
 # The same scene drawn in dots, for viewers that do not draw SceneUpdate (Rerun):
 TOPIC_SCENE_WORLD_POINTS = "/psoviz/scene/world/points"  # foxglove.PointCloud, once
 TOPIC_SCENE_GBEST_POINTS = "/psoviz/scene/gbest/points"  # foxglove.PointCloud, whenever the global best changes
+# The swarm for Foxglove's 3D panel, every recorded iteration (see docs/recording-format.md):
+TOPIC_SCENE_PATHS = "/psoviz/scene/paths"  # foxglove.SceneUpdate: every particle's path (free, colliding)
+TOPIC_SCENE_PBESTS = "/psoviz/scene/pbests"  # foxglove.SceneUpdate: every personal best's path
+TOPIC_SCENE_VELOCITIES = "/psoviz/scene/velocities"  # foxglove.SceneUpdate: waypoint -> waypoint + velocity
 SCENE_FRAME = "world"  # frame_id of the Foxglove messages
 
 PROTO_PACKAGE = "psoviz"
@@ -128,4 +132,7 @@ MCAP_TOPICS: dict[str, str] = {
     TOPIC_SCENE_GBEST: "foxglove.SceneUpdate",
     TOPIC_SCENE_WORLD_POINTS: "foxglove.PointCloud",
     TOPIC_SCENE_GBEST_POINTS: "foxglove.PointCloud",
+    TOPIC_SCENE_PATHS: "foxglove.SceneUpdate",
+    TOPIC_SCENE_PBESTS: "foxglove.SceneUpdate",
+    TOPIC_SCENE_VELOCITIES: "foxglove.SceneUpdate",
 }
