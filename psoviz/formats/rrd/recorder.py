@@ -150,6 +150,12 @@ class RerunRecorder:
     ``connect`` streams to a viewer's gRPC URL (``rerun+http://host:9876/proxy``).
     ``group`` renames the file together with the run's other recordings
     (:class:`~psoviz.formats.lifecycle.CommitGroup`).
+
+    ``recording``: a :class:`rerun.RecordingStream` of the caller's to log into instead of one
+    of psoviz's own, e.g. one a ``rerun.notebook.Viewer`` shows, so a run streams live into a
+    notebook (:mod:`psoviz.notebook`). Its sinks are the caller's: psoviz adds none (``path``,
+    ``spawn`` and ``connect`` must be unset), sends the default blueprint as the stream's
+    default and leaves the stream connected at close.
     """
 
     def __init__(
@@ -161,9 +167,12 @@ class RerunRecorder:
         record_every: int = 1,
         block: int = DEFAULT_BLOCK,
         group: CommitGroup | None = None,
+        recording: Any = None,
     ):
-        if path is None and not spawn and not connect:
-            raise InputError("RerunRecorder needs a file path, spawn=True or a connect URL")
+        if recording is not None and (path is not None or spawn or connect):
+            raise InputError("RerunRecorder: a given recording stream has its own sinks; leave path, spawn and connect unset")
+        if path is None and not spawn and not connect and recording is None:
+            raise InputError("RerunRecorder needs a file path, spawn=True, a connect URL or a recording stream")
         self._iterations = RecordedIterations(record_every)
         whole_number("block", block)
         self.path = Path(path) if path is not None else None
@@ -171,7 +180,9 @@ class RerunRecorder:
         self.connect = connect
         self.record_every = record_every
         self.block_size = block
-        self.series_block_size = block if spawn or connect else block * SERIES_BLOCKS
+        self.given = recording  # the caller's stream, or None: psoviz makes its own
+        # Someone watches a live stream: the small series then go out as often as the swarm.
+        self.series_block_size = block if spawn or connect or recording is not None else block * SERIES_BLOCKS
         self._rec: Any = None
         self._run: RunInfo | None = None
         self._series: _SeriesBlock | None = None
@@ -206,6 +217,9 @@ class RerunRecorder:
                 f"cannot record {scenario.pso.particles} particles for Rerun: at most {_MAX_PARTICLES} "
                 "(particles are told apart by 16-bit class ids)"
             )
+        if self.given is not None:
+            self._open_given(run)
+            return
         sinks: list[Any] = []
         if self.path is not None:
             sinks.append(rr.FileSink(str(self._create_partial())))
@@ -238,6 +252,16 @@ class RerunRecorder:
             # The SDK's messages run to several lines of install advice: the first one says it.
             reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise RecordingError(f"cannot start the Rerun recording: {reason}") from exc
+
+    def _open_given(self, run: RunInfo) -> None:
+        """Log into the caller's stream: no sinks of psoviz's, the default blueprint as its default."""
+        rec = self.given
+        rec.send_blueprint(default_blueprint(run.scenario, run.optimum.length), make_active=False, make_default=True)
+        self._rec = rec
+        rec.send_recording_name(f"{run.scenario.name} seed {run.seed}")
+        log_static(rec, run)
+        self._log_status(schema.STATUS_INCOMPLETE, None)
+        rec.flush()
 
     def write(self, state: SwarmState) -> None:
         if self._rec is None or self._closed:
@@ -303,7 +327,8 @@ class RerunRecorder:
             rec.flush()
         except Exception as exc:  # noqa: BLE001 - a FileSink without the pipe: Rerun's own write error
             failure = RecordingError(f"cannot write recording {self.path}: {first_line(exc)}")
-        rec.disconnect()
+        if rec is not self.given:  # the caller's stream stays theirs, connected (e.g. to a notebook viewer)
+            rec.disconnect()
         error = self._finish_drain()
         return write_failure(self.path, error) if error is not None else failure
 
