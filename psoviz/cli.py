@@ -114,13 +114,21 @@ def _summary(result: Any, recordings: list[Path]) -> str:
 @click.option("--connect", metavar="URL", help="Stream to a running Rerun viewer (e.g. rerun+http://127.0.0.1:9876/proxy).")
 @click.option("--record-every", type=click.IntRange(min=1), default=1, show_default=True,
               help="Record every Nth iteration (the first and the last always).")
+@click.option("--foxglove", is_flag=True,
+              help="Serve the run live to Foxglove (WebSocket, 127.0.0.1 only): waits for a client, "
+                   "serves until Ctrl-C after the run. Needs psoviz[foxglove].")
+@click.option("--foxglove-port", type=click.IntRange(0, 65535), default=8765, show_default=True, metavar="PORT",
+              help="Port of the --foxglove server (0: a free one).")
+@click.option("--foxglove-rate", type=click.FloatRange(min=0), default=10.0, show_default=True, metavar="HZ",
+              help="Iterations a second at most while serving --foxglove, so the swarm is seen moving (0: no limit).")
 @click.option("--render", "render_figures", is_flag=True, help="Render PNG figures of the recording at the end.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout instead of the summary.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar and no summary.")
 def run(
     scenario: Path, seed: int | None, particles: int | None, iterations: int | None, waypoints: int | None,
     mode: str | None, out_dir: Path, no_rrd: bool, no_mcap: bool, spawn: bool, connect: str | None,
-    record_every: int, render_figures: bool, as_json: bool, quiet: bool,
+    record_every: int, foxglove: bool, foxglove_port: int, foxglove_rate: float, render_figures: bool,
+    as_json: bool, quiet: bool,
 ) -> None:
     """Plan a path for SCENARIO with PSO and record every iteration."""
     from .errors import UnreachableGoalError
@@ -129,7 +137,8 @@ def run(
     if render_figures and no_rrd:
         raise click.UsageError("--render needs the Rerun recording (drop --no-rrd)")
     recording = RecordingOptions(out_dir=out_dir, rrd=not no_rrd, mcap=not no_mcap, spawn=spawn, connect=connect,
-                                 record_every=record_every)
+                                 record_every=record_every, foxglove=foxglove, foxglove_port=foxglove_port,
+                                 foxglove_rate=foxglove_rate, foxglove_linger=None, foxglove_ready=_serving)
     overrides = dict(seed=seed, particles=particles, iterations=iterations, waypoints=waypoints, mode=mode)
     progress = [_Progress()] if not quiet and not as_json and sys.stderr.isatty() else []
     try:
@@ -145,6 +154,11 @@ def run(
     for note in outcome.notes:
         click.echo(f"psoviz: note: {note}", err=True)
     _report_run(outcome, as_json, quiet)
+
+
+def _serving(url: str) -> None:
+    click.echo(f"psoviz: serving the run for Foxglove at {url} (Open connection > Foxglove WebSocket); "
+               "it starts when a client subscribes; Ctrl-C stops serving after the run", err=True)
 
 
 def _report_run(outcome: Any, as_json: bool, quiet: bool) -> None:

@@ -40,6 +40,13 @@ class RecordingOptions:
     spawn: bool = False  # stream to a local viewer it starts
     connect: str | None = None  # stream to a running viewer's gRPC URL
     record_every: int = 1  # the swarm at every Nth iteration (first and last always)
+    # Serve the run live over the Foxglove WebSocket protocol on 127.0.0.1 (psoviz[foxglove]):
+    foxglove: bool = False
+    foxglove_port: int = 8765  # 0: a free port
+    foxglove_rate: float = 0.0  # iterations a second at most (0: as fast as the run)
+    foxglove_wait: float | None = None  # seconds to wait for a first client (None: until one comes)
+    foxglove_linger: float | None = 0.0  # seconds to keep serving after the run (None: until Ctrl-C)
+    foxglove_ready: Callable[[str], Any] | None = None  # called with the server's URL once it listens
 
 
 @dataclass(frozen=True)
@@ -90,6 +97,12 @@ def run_scenario(
         recording.out_dir, problem.name, rrd=recording.rrd, mcap=recording.mcap, spawn=recording.spawn,
         connect=recording.connect, record_every=recording.record_every,
     )
+    if recording.foxglove:  # last: it keeps serving after the files are finished
+        from .formats.live_foxglove import FoxgloveServer
+
+        recorders.append(FoxgloveServer(
+            recording.foxglove_port, record_every=recording.record_every, wait=recording.foxglove_wait,
+            rate=recording.foxglove_rate, linger=recording.foxglove_linger, on_ready=recording.foxglove_ready))
     with sigterm_as_interrupt() if interrupt_on_sigterm else contextlib.nullcontext():
         try:
             result = plan(problem, observers=[*recorders, *observers], optimum=optimum)

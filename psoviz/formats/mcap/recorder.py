@@ -227,13 +227,7 @@ class McapRecorder:
             self._iterations.saw_whole(i)
             self._commit(i, [(S.TOPIC_SWARM, enc.swarm_parts(final)), (S.TOPIC_POINTS, enc.points_parts(final)),
                              *self._scenes(final)])
-        closing = (
-            Event(EventKind.RUN_INTERRUPTED,
-                  f"run interrupted at iteration {result.iterations}: the recording is incomplete")
-            if result.interrupted
-            else Event(EventKind.RUN_COMPLETE, f"run complete: {result.stop_reason} after {result.iterations} "
-                       f"iterations, path length {result.path_length:.6g}")
-        )
+        closing = closing_event(result)
         self._add(S.TOPIC_SUMMARY, i, enc.summary(result, self._iterations.whole))
         self._add(S.TOPIC_EVENTS, i, enc.log(i, closing))
         writer.add_metadata(S.MCAP_RUN_METADATA, _run_metadata(result, self._iterations.whole))
@@ -280,6 +274,15 @@ class McapRecorder:
             self._file = None
         if self._partial is not None:
             self._group.failed(self._partial)
+
+
+def closing_event(result: Result) -> Event:
+    """The event a recording ends with: complete, or interrupted (and so incomplete)."""
+    if result.interrupted:
+        return Event(EventKind.RUN_INTERRUPTED,
+                     f"run interrupted at iteration {result.iterations}: the recording is incomplete")
+    return Event(EventKind.RUN_COMPLETE, f"run complete: {result.stop_reason} after {result.iterations} "
+                 f"iterations, path length {result.path_length:.6g}")
 
 
 def _reason(exc: OSError) -> str:
