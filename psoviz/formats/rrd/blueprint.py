@@ -14,7 +14,7 @@ from ...errors import InputError
 from . import schema
 from .recording_info import RecordingInfo
 
-__all__ = ["VIEWS", "blueprint", "camera_3d", "default_blueprint", "view_name"]
+__all__ = ["VIEWS", "blueprint", "camera_3d", "cost_range", "default_blueprint", "view_name"]
 
 VIEWS = ("2d", "3d", "metrics")
 
@@ -106,18 +106,21 @@ def blueprint(view: str, info: RecordingInfo) -> Any:
     )
 
 
-def default_blueprint(scenario: Any, optimal_length: float | None = None) -> Any:
+def default_blueprint(scenario: Any, optimal_length: float | None = None,
+                      cost_range: tuple[float, float] | None = None) -> Any:
     """The layout a recording opens with: 2D map | 3D scene over metrics, events and the run.
 
-    With ``optimal_length`` the path-cost plot opens zoomed on [0.98, 1.3] x the optimum
-    (a colliding global best costs 1000 more and would flatten everything else).
+    The "Path cost" plot's y axis is ``cost_range`` (from :func:`cost_range` of the run's
+    collision-free global-best costs: the recorder sends it again at close), else, with
+    ``optimal_length``, [0.995, 1.1] x the optimum (a colliding global best costs 1000 more
+    and would flatten everything else).
     """
     import rerun.blueprint as rrb
 
     w, h = scenario.width, scenario.height
     extent = max(w, h)
     margin = 0.04 * extent
-    plots = _metric_plots(optimal_length)
+    plots = _metric_plots(optimal_length, cost_range)
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial2DView(
@@ -164,18 +167,42 @@ _METRIC_PLOTS = {  # the default blueprint's plots: title -> metrics
 }
 
 
-def _metric_plots(optimal_length: float | None) -> list[Any]:
+# Legends where the curves are not: most fall from the top left (path cost, diversity, inertia);
+# the swarm's mean cost jumps up to the collision penalty later in a run, so its legend goes left.
+_LEGEND_CORNER = {"Swarm cost": "LeftTop"}
+_FRACTION_RANGE = (-0.02, 1.05)  # feasible fraction and inertia are fractions: ticks at 0, 0.5, 1
+
+
+def cost_range(feasible_costs: Any, optimal_length: float | None) -> tuple[float, float] | None:
+    """The "Path cost" y range for a run: its collision-free global-best costs and the optimum,
+    padded by 8 % of their span (at least 0.1 % of the optimum), so the curve fills the plot."""
+    import numpy as np
+
+    values = np.asarray(feasible_costs, dtype=float)
+    values = values[np.isfinite(values)]
+    if not len(values):
+        return None
+    lo, hi = float(values.min()), float(values.max())
+    if optimal_length is not None and math.isfinite(optimal_length) and optimal_length > 0:
+        lo = min(lo, optimal_length)
+    pad = max(0.08 * (hi - lo), 1e-3 * max(abs(lo), 1e-9))
+    return lo - pad, hi + pad
+
+
+def _metric_plots(optimal_length: float | None, costs: tuple[float, float] | None = None) -> list[Any]:
     import rerun.blueprint as rrb
 
-    zoom = None
-    if optimal_length is not None and math.isfinite(optimal_length) and optimal_length > 0:
-        zoom = rrb.ScalarAxis(range=(0.98 * optimal_length, 1.3 * optimal_length))
+    ranges: dict[str, Any] = {"Feasible fraction / inertia": rrb.ScalarAxis(range=_FRACTION_RANGE)}
+    if costs is not None:
+        ranges["Path cost"] = rrb.ScalarAxis(range=costs)
+    elif optimal_length is not None and math.isfinite(optimal_length) and optimal_length > 0:
+        ranges["Path cost"] = rrb.ScalarAxis(range=(0.995 * optimal_length, 1.1 * optimal_length))
     return [
         rrb.TimeSeriesView(
             name=title, origin=f"/{schema.METRICS}",
             contents=[f"/{schema.metric_path(name)}" for name in names],
-            plot_legend=rrb.PlotLegend(visible=True),
-            axis_y=zoom if title == "Path cost" else None,
+            plot_legend=rrb.PlotLegend(corner=_LEGEND_CORNER.get(title, "RightTop"), visible=True),
+            axis_y=ranges.get(title),
         )
         for title, names in _METRIC_PLOTS.items()
     ]

@@ -35,7 +35,7 @@ from ...rerun_binary import has_display, rerun_command
 from ..failures import first_line
 from ..lifecycle import CommitGroup, RecordedIterations, whole_number, write_failure
 from . import schema
-from .blueprint import default_blueprint
+from .blueprint import cost_range, default_blueprint
 from .drain import PipeDrain, pipe_available
 from .scene import log_static
 
@@ -188,6 +188,7 @@ class RerunRecorder:
         self._series: _SeriesBlock | None = None
         self._swarm: _SwarmBlock | None = None
         self._events: list[tuple[int, str, str]] = []
+        self._feasible_costs: list[float] = []  # collision-free global-best costs: the cost plot's range
         self._closed = False
         self._partial: PartialFile | None = None
         self._drain: PipeDrain | None = None
@@ -269,6 +270,8 @@ class RerunRecorder:
         self._check_drain()
         self._events.extend((state.iteration, str(event), _TEXT_LOG_LEVEL[event.level]) for event in state.events)
         self._append_series(state)
+        if state.gbest_collision_free:
+            self._feasible_costs.append(state.gbest_cost)
         if self._iterations.is_whole(state):
             self._append_swarm(state)
 
@@ -318,6 +321,17 @@ class RerunRecorder:
         self._flush()
         status = schema.STATUS_INTERRUPTED if result.interrupted else schema.STATUS_COMPLETE
         self._log_status(status, result)
+        self._send_fitted_blueprint(result)
+
+    def _send_fitted_blueprint(self, result: Result) -> None:
+        """The default blueprint again, its cost plot fitted to the run (unknown when it started)."""
+        run = self._opened_run
+        costs = [*self._feasible_costs, result.final_state.gbest_cost] if result.final_state.gbest_collision_free \
+            else self._feasible_costs
+        fitted = cost_range(costs, run.optimum.length)
+        if fitted is not None:
+            self._rec.send_blueprint(default_blueprint(run.scenario, run.optimum.length, fitted),
+                                     make_active=self.given is None, make_default=True)
 
     def _end_stream(self) -> RecordingError | None:
         """Flush and disconnect (Rerun writes the stream's end and footer); the file's error, if any."""
