@@ -26,11 +26,27 @@ scenario_file = click.Path(dir_okay=False, path_type=Path)
 
 
 class PsovizGroup(click.Group):
-    """Maps psoviz errors to one line and their exit code, without a traceback."""
+    """Maps psoviz errors to one line and their exit code, without a traceback.
+
+    Click's own usage errors (a bad option value, an unknown option, a missing argument) are
+    said the same way: ``psoviz: error: ...`` on one line, exit 2, instead of click's usage
+    block and ``Error: ...``. They are caught where the group parses and invokes, not around
+    click's ``main``, which keeps its own handling of Ctrl-C (see psoviz.launch).
+    """
+
+    def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
+        try:
+            return super().parse_args(ctx, args)
+        except click.ClickException as exc:  # e.g. `psoviz --bogus`
+            click.echo(f"psoviz: error: {printable(_click_message(exc))}", err=True)
+            ctx.exit(exc.exit_code)
 
     def invoke(self, ctx: click.Context) -> Any:
         try:
             return super().invoke(ctx)
+        except click.ClickException as exc:  # a subcommand's usage error, or an unknown command
+            click.echo(f"psoviz: error: {printable(_click_message(exc))}", err=True)
+            ctx.exit(exc.exit_code)
         except PsovizError as exc:
             click.echo(f"psoviz: error: {printable(str(exc))}", err=True)
             ctx.exit(exc.exit_code)
@@ -41,6 +57,15 @@ class PsovizGroup(click.Group):
         except KeyboardInterrupt:  # click would say "Aborted!" and exit 1
             click.echo("psoviz: interrupted", err=True)
             ctx.exit(EXIT_INTERRUPTED)
+
+
+def _click_message(exc: click.ClickException) -> str:
+    """Click's message on one line, with where to read more for a usage error."""
+    message = " ".join(exc.format_message().split())
+    ctx = getattr(exc, "ctx", None)
+    if isinstance(exc, click.UsageError) and ctx is not None:
+        message += f" (see: {ctx.command_path} --help)"
+    return message
 
 
 @click.group(cls=PsovizGroup, context_settings={"help_option_names": ["-h", "--help"]})
@@ -302,11 +327,12 @@ def _size(text: str) -> tuple[int, int]:
 
 @main.command()
 @click.argument("recording", type=recording_file)
-@click.option("--view", type=click.Choice(["2d", "3d", "metrics", "all"]), default="all", show_default=True)
+@click.option("--view", type=click.Choice(["2d", "3d", "metrics", "all"]), default="all", show_default=True,
+              help="Which figure: the 2D map, the 3D cost landscape, the convergence plot, or all three.")
 @click.option("--iteration", default="last", show_default=True, help="An iteration number, or 'last'.")
 @click.option("--size", default="1600x900", show_default=True, help="Image size in pixels, WIDTHxHEIGHT.")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("figures"),
-              show_default=True)
+              show_default=True, help="Directory for the PNG figures (and the GIF).")
 @click.option("--gif", "gif_frames", type=click.IntRange(min=2), help="Also write an animation of N frames (2D).")
 def render(recording: Path, view: str, iteration: str, size: str, out_dir: Path, gif_frames: int | None) -> None:
     """Render PNG figures of a .rrd RECORDING with the real Rerun viewer, headless."""
@@ -314,7 +340,10 @@ def render(recording: Path, view: str, iteration: str, size: str, out_dir: Path,
     from .formats import format_of
 
     if not format_of(recording).renders:
-        raise InputError(f"{recording}: psoviz render draws .rrd recordings (the .mcap of the same run has no views)")
+        raise InputError(
+            f"{recording}: psoviz render draws .rrd recordings (the .mcap of the same run has no views): render the "
+            f"run's .rrd, which psoviz run writes beside it, or record one again: psoviz run SCENARIO --seed N "
+            f"--no-mcap (psoviz info {recording} names the scenario and seed; the run is the same)")
     if iteration == "last":
         at = None
     elif iteration.isdigit():
@@ -360,8 +389,10 @@ def view(recording: Path, web: bool, port: int, grpc_port: int) -> None:
         command += ["--web-viewer", "--bind", "127.0.0.1", "--web-viewer-port", str(port), "--port", str(grpc_port)]
         # The page alone opens an empty viewer: the url parameter tells it where the recording is served.
         source = quote(f"rerun+http://127.0.0.1:{grpc_port}/proxy", safe="")
-        click.echo(f"serving the web viewer at http://127.0.0.1:{port}/?url={source} (Ctrl-C to stop; "
+        url = f"http://127.0.0.1:{port}/?url={source}"
+        click.echo(f"psoviz: serving the web viewer at {url} (Ctrl-C to stop; "
                    f"on a remote machine forward ports {port} and {grpc_port})", err=True)
+        click.echo(url)  # alone on stdout, for scripts: URL=$(psoviz view run.rrd --web | head -1)
     viewer = start_child(command)
     try:
         code = viewer.wait()

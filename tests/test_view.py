@@ -58,7 +58,7 @@ def test_web_serves_the_viewer_page_and_the_recording_at_the_printed_url(recordi
     process = subprocess.Popen(
         [sys.executable, "-m", "psoviz", "view", str(recording), "--web",
          "--port", str(page_port), "--grpc-port", str(grpc_port)],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
     )
     try:
         selector = selectors.DefaultSelector()
@@ -66,6 +66,7 @@ def test_web_serves_the_viewer_page_and_the_recording_at_the_printed_url(recordi
         assert selector.select(timeout=30), "psoviz view printed nothing"
         first = process.stderr.readline()
         url = first.split("serving the web viewer at ", 1)[1].split()[0]
+        assert process.stdout.readline().strip() == url  # the URL alone on stdout, for scripts
         parts = urlsplit(url)
         assert (parts.hostname, parts.port) == ("127.0.0.1", page_port)
         assert parse_qs(parts.query)["url"] == [f"rerun+http://127.0.0.1:{grpc_port}/proxy"]
