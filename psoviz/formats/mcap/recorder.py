@@ -18,7 +18,9 @@ and documented in docs/recording-format.md. In short:
 * Foxglove messages for viewers: the waypoints as a ``foxglove.PointCloud``,
   the world and the global best's path as ``foxglove.SceneUpdate`` (drawn by
   Foxglove) and again as dotted point clouds (drawn by Rerun, which does not
-  draw SceneUpdate), events as ``foxglove.Log``.
+  draw SceneUpdate), the swarm's paths, personal bests and velocities as
+  SceneUpdate line lists, events as ``foxglove.Log``. The same channels are
+  served live by :class:`psoviz.formats.live_foxglove.FoxgloveServer`.
 * Log and publish time of iteration ``i`` are ``i`` seconds: never wall clock,
   so the same run writes the same bytes.
 * The file is written under a unique temporary name (``NAME.XXXXXXXX.partial``,

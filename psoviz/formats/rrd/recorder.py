@@ -323,15 +323,23 @@ class RerunRecorder:
         self._log_status(status, result)
         self._send_fitted_blueprint(result)
 
+    @property
+    def _file_only(self) -> bool:
+        return not (self.spawn or self.connect or self.given is not None)
+
     def _send_fitted_blueprint(self, result: Result) -> None:
-        """The default blueprint again, its cost plot fitted to the run (unknown when it started)."""
+        """The default blueprint again, its cost plot fitted to the run (unknown when it started).
+
+        Made active only for a file alone (as a default only, a viewer opening the file picked
+        either one, measured); with a live viewer it is the new default, and a layout the user
+        has changed stays."""
         run = self._opened_run
         costs = [*self._feasible_costs, result.final_state.gbest_cost] if result.final_state.gbest_collision_free \
             else self._feasible_costs
         fitted = cost_range(costs, run.optimum.length)
         if fitted is not None:
             self._rec.send_blueprint(default_blueprint(run.scenario, run.optimum.length, fitted),
-                                     make_active=self.given is None, make_default=True)
+                                     make_active=self._file_only, make_default=True)
 
     def _end_stream(self) -> RecordingError | None:
         """Flush and disconnect (Rerun writes the stream's end and footer); the file's error, if any."""
