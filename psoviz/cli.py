@@ -33,11 +33,27 @@ def _directory(ctx: click.Context, param: click.Parameter, value: Path | None) -
 
 
 class PsovizGroup(click.Group):
-    """Maps psoviz errors to one line and their exit code, without a traceback."""
+    """Maps psoviz errors to one line and their exit code, without a traceback.
+
+    Click's own usage errors (a bad option value, an unknown option, a missing argument) are
+    said the same way: ``psoviz: error: ...`` on one line, exit 2, instead of click's usage
+    block and ``Error: ...``. They are caught where the group parses and invokes, not around
+    click's ``main``, which keeps its own handling of Ctrl-C (see psoviz.launch).
+    """
+
+    def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
+        try:
+            return super().parse_args(ctx, args)
+        except click.ClickException as exc:  # e.g. `psoviz --bogus`
+            click.echo(f"psoviz: error: {printable(_click_message(exc))}", err=True)
+            ctx.exit(exc.exit_code)
 
     def invoke(self, ctx: click.Context) -> Any:
         try:
             return super().invoke(ctx)
+        except click.ClickException as exc:  # a subcommand's usage error, or an unknown command
+            click.echo(f"psoviz: error: {printable(_click_message(exc))}", err=True)
+            ctx.exit(exc.exit_code)
         except PsovizError as exc:
             click.echo(f"psoviz: error: {printable(str(exc))}", err=True)
             ctx.exit(exc.exit_code)
@@ -48,6 +64,15 @@ class PsovizGroup(click.Group):
         except KeyboardInterrupt:  # click would say "Aborted!" and exit 1
             click.echo("psoviz: interrupted", err=True)
             ctx.exit(EXIT_INTERRUPTED)
+
+
+def _click_message(exc: click.ClickException) -> str:
+    """Click's message on one line, with where to read more for a usage error."""
+    message = " ".join(exc.format_message().split())
+    ctx = getattr(exc, "ctx", None)
+    if isinstance(exc, click.UsageError) and ctx is not None:
+        message += f" (see: {ctx.command_path} --help)"
+    return message
 
 
 @click.group(cls=PsovizGroup, context_settings={"help_option_names": ["-h", "--help"]})
@@ -124,13 +149,21 @@ def _summary(result: Any, recordings: list[Path]) -> str:
 @click.option("--connect", metavar="URL", help="Stream to a running Rerun viewer (e.g. rerun+http://127.0.0.1:9876/proxy).")
 @click.option("--record-every", type=click.IntRange(min=1), default=1, show_default=True,
               help="Record every Nth iteration (the first and the last always).")
+@click.option("--foxglove", is_flag=True,
+              help="Serve the run live to Foxglove (WebSocket, 127.0.0.1 only): waits for a client, "
+                   "serves until Ctrl-C after the run. Needs psoviz[foxglove].")
+@click.option("--foxglove-port", type=click.IntRange(0, 65535), default=8765, show_default=True, metavar="PORT",
+              help="Port of the --foxglove server (0: a free one).")
+@click.option("--foxglove-rate", type=click.FloatRange(min=0), default=10.0, show_default=True, metavar="HZ",
+              help="Iterations a second at most while serving --foxglove, so the swarm is seen moving (0: no limit).")
 @click.option("--render", "render_figures", is_flag=True, help="Render PNG figures of the recording at the end.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout instead of the summary.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar and no summary.")
 def run(
     scenario: Path, seed: int | None, particles: int | None, iterations: int | None, waypoints: int | None,
     mode: str | None, sets: tuple[str, ...], out_dir: Path, no_rrd: bool, no_mcap: bool, spawn: bool,
-    connect: str | None, record_every: int, render_figures: bool, as_json: bool, quiet: bool,
+    connect: str | None, record_every: int, foxglove: bool, foxglove_port: int, foxglove_rate: float,
+    render_figures: bool, as_json: bool, quiet: bool,
 ) -> None:
     """Plan a path for SCENARIO with PSO and record every iteration."""
     from .errors import UnreachableGoalError
@@ -139,7 +172,8 @@ def run(
     if render_figures and no_rrd:
         raise click.UsageError("--render needs the Rerun recording (drop --no-rrd)")
     recording = RecordingOptions(out_dir=out_dir, rrd=not no_rrd, mcap=not no_mcap, spawn=spawn, connect=connect,
-                                 record_every=record_every)
+                                 record_every=record_every, foxglove=foxglove, foxglove_port=foxglove_port,
+                                 foxglove_rate=foxglove_rate, foxglove_linger=None, foxglove_ready=_serving)
     overrides = dict(seed=seed, particles=particles, iterations=iterations, waypoints=waypoints, mode=mode)
     progress = [_Progress()] if not quiet and not as_json and sys.stderr.isatty() else []
     try:
@@ -155,6 +189,11 @@ def run(
     for note in outcome.notes:
         click.echo(f"psoviz: note: {note}", err=True)
     _report_run(outcome, as_json, quiet)
+
+
+def _serving(url: str) -> None:
+    click.echo(f"psoviz: serving the run for Foxglove at {url} (Open connection > Foxglove WebSocket); "
+               "it starts when a client subscribes; Ctrl-C stops serving after the run", err=True)
 
 
 def _report_run(outcome: Any, as_json: bool, quiet: bool) -> None:
@@ -298,11 +337,12 @@ def _size(text: str) -> tuple[int, int]:
 
 @main.command()
 @click.argument("recording", type=recording_file)
-@click.option("--view", type=click.Choice(["2d", "3d", "metrics", "all"]), default="all", show_default=True)
+@click.option("--view", type=click.Choice(["2d", "3d", "metrics", "all"]), default="all", show_default=True,
+              help="Which figure: the 2D map, the 3D cost landscape, the convergence plot, or all three.")
 @click.option("--iteration", default="last", show_default=True, help="An iteration number, or 'last'.")
 @click.option("--size", default="1600x900", show_default=True, help="Image size in pixels, WIDTHxHEIGHT.")
 @click.option("--out", "out_dir", type=click.Path(path_type=Path), callback=_directory, default=Path("figures"),
-              show_default=True)
+              show_default=True, help="Directory for the PNG figures (and the GIF).")
 @click.option("--gif", "gif_frames", type=click.IntRange(min=2), help="Also write an animation of N frames (2D).")
 def render(recording: Path, view: str, iteration: str, size: str, out_dir: Path, gif_frames: int | None) -> None:
     """Render PNG figures of a .rrd RECORDING with the real Rerun viewer, headless."""
@@ -310,7 +350,10 @@ def render(recording: Path, view: str, iteration: str, size: str, out_dir: Path,
     from .formats import format_of
 
     if not format_of(recording).renders:
-        raise InputError(f"{recording}: psoviz render draws .rrd recordings (the .mcap of the same run has no views)")
+        raise InputError(
+            f"{recording}: psoviz render draws .rrd recordings (the .mcap of the same run has no views): render the "
+            f"run's .rrd, which psoviz run writes beside it, or record one again: psoviz run SCENARIO --seed N "
+            f"--no-mcap (psoviz info {recording} names the scenario and seed; the run is the same)")
     if iteration == "last":
         at = None
     elif iteration.isdigit():
@@ -356,8 +399,10 @@ def view(recording: Path, web: bool, port: int, grpc_port: int) -> None:
         command += ["--web-viewer", "--bind", "127.0.0.1", "--web-viewer-port", str(port), "--port", str(grpc_port)]
         # The page alone opens an empty viewer: the url parameter tells it where the recording is served.
         source = quote(f"rerun+http://127.0.0.1:{grpc_port}/proxy", safe="")
-        click.echo(f"serving the web viewer at http://127.0.0.1:{port}/?url={source} (Ctrl-C to stop; "
+        url = f"http://127.0.0.1:{port}/?url={source}"
+        click.echo(f"psoviz: serving the web viewer at {url} (Ctrl-C to stop; "
                    f"on a remote machine forward ports {port} and {grpc_port})", err=True)
+        click.echo(url)  # alone on stdout, for scripts: URL=$(psoviz view run.rrd --web | head -1)
     viewer = start_child(command)
     try:
         code = viewer.wait()

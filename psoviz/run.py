@@ -41,6 +41,13 @@ class RecordingOptions:
     spawn: bool = False  # stream to a local viewer it starts
     connect: str | None = None  # stream to a running viewer's gRPC URL
     record_every: int = 1  # the swarm at every Nth iteration (first and last always)
+    # Serve the run live over the Foxglove WebSocket protocol on 127.0.0.1 (psoviz[foxglove]):
+    foxglove: bool = False
+    foxglove_port: int = 8765  # 0: a free port
+    foxglove_rate: float = 0.0  # iterations a second at most (0: as fast as the run)
+    foxglove_wait: float | None = None  # seconds to wait for a first client (None: until one comes)
+    foxglove_linger: float | None = 0.0  # seconds to keep serving after the run (None: until Ctrl-C)
+    foxglove_ready: Callable[[str], Any] | None = None  # called with the server's URL once it listens
 
 
 @dataclass(frozen=True)
@@ -51,6 +58,23 @@ class RunOutcome:
     recordings: list[Path] = field(default_factory=list)
     figures: list[Path] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)  # what the user should know, e.g. how files were named
+
+
+def _sinks(problem: Scenario, recording: RecordingOptions) -> list[Any]:
+    """The run's recorders and live servers, as ``recording`` asks."""
+    from .formats import build_recorders  # the recording formats' SDKs load only for a run that records
+
+    recorders = build_recorders(
+        recording.out_dir, problem.name, rrd=recording.rrd, mcap=recording.mcap, spawn=recording.spawn,
+        connect=recording.connect, record_every=recording.record_every,
+    )
+    if recording.foxglove:  # last: it keeps serving after the files are finished
+        from .formats.live_foxglove import FoxgloveServer
+
+        recorders.append(FoxgloveServer(
+            recording.foxglove_port, record_every=recording.record_every, wait=recording.foxglove_wait,
+            rate=recording.foxglove_rate, linger=recording.foxglove_linger, on_ready=recording.foxglove_ready))
+    return recorders
 
 
 def run_scenario(
@@ -67,8 +91,7 @@ def run_scenario(
 
     ``overrides``: PSO settings to replace (None values are ignored); ``sets``: ``KEY=VALUE``
     assignments of any field by its path (``pso.c1=1.7``, ``robot.clearance=0.1``), validated as
-    the file is. ``observers`` follow
-    the recorders. Raises :class:`~psoviz.errors.UnreachableGoalError` before recording
+    the file is. ``observers`` follow the recorders. Raises :class:`~psoviz.errors.UnreachableGoalError` before recording
     when no collision-free path exists, and :class:`InterruptedBeforeFirstIteration` when
     interrupted before the first iteration; a later interruption ends the run early
     (``result.interrupted``). ``interrupt_on_sigterm``: SIGTERM interrupts the run like Ctrl-C.
@@ -88,17 +111,12 @@ def run_scenario(
         raise UnreachableGoalError(
             f"{where}: the goal cannot be reached: no collision-free path exists ({optimum.method})", problem.name)
 
-    from .formats import build_recorders  # the recording formats' SDKs load only for a run that records
-
     notes = []
     stem = file_stem(problem.name)
     if stem != problem.name and (recording.rrd or recording.mcap or render_figures):
         notes.append(f"scenario name {printable(repr(problem.name))} is not a plain file name; "
                      f"the files are named {printable(stem)}.*")
-    recorders = build_recorders(
-        recording.out_dir, problem.name, rrd=recording.rrd, mcap=recording.mcap, spawn=recording.spawn,
-        connect=recording.connect, record_every=recording.record_every,
-    )
+    recorders = _sinks(problem, recording)
     with sigterm_as_interrupt() if interrupt_on_sigterm else contextlib.nullcontext():
         try:
             result = plan(problem, observers=[*recorders, *observers], optimum=optimum)

@@ -18,7 +18,9 @@ and documented in docs/recording-format.md. In short:
 * Foxglove messages for viewers: the waypoints as a ``foxglove.PointCloud``,
   the world and the global best's path as ``foxglove.SceneUpdate`` (drawn by
   Foxglove) and again as dotted point clouds (drawn by Rerun, which does not
-  draw SceneUpdate), events as ``foxglove.Log``.
+  draw SceneUpdate), the swarm's paths, personal bests and velocities as
+  SceneUpdate line lists, events as ``foxglove.Log``. The same channels are
+  served live by :class:`psoviz.formats.live_foxglove.FoxgloveServer`.
 * Log and publish time of iteration ``i`` are ``i`` seconds: never wall clock,
   so the same run writes the same bytes.
 * The file is written under a unique temporary name (``NAME.XXXXXXXX.partial``,
@@ -33,6 +35,8 @@ import contextlib
 import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, BinaryIO
+
+import numpy as np
 
 from ...errors import InputError, RecordingError
 from ...events import Event, EventKind
@@ -88,6 +92,7 @@ class McapRecorder:
         self._last_leader: tuple[int, float] | None = None  # (gbest index, gbest cost) last drawn
         self._gbest_path: Any = None  # its route: a personal best moves only when its cost falls
         self._cost: Any = None
+        self._pbest_costs: Any = None  # the personal bests' costs when their scene was last written
         self._interrupts = HeldInterrupts()
         self._group = group if group is not None else CommitGroup()
 
@@ -158,6 +163,7 @@ class McapRecorder:
         if whole:
             messages.append((S.TOPIC_SWARM, enc.swarm_parts(state)))
             messages.append((S.TOPIC_POINTS, enc.points_parts(state)))
+            messages.extend(self._scenes(state))
         leader = (state.gbest_index, state.gbest_cost)
         changed = leader != self._last_leader
         if changed:
@@ -174,6 +180,14 @@ class McapRecorder:
         self._iterations.saw(i, whole)
         self._last_leader = leader
         self._commit(i, messages)
+
+    def _scenes(self, state: SwarmState) -> list[tuple[str, Any]]:
+        """The swarm's SceneUpdates; the personal bests only when one of them improved since the last
+        (they stay put for many iterations late in a run: about a third of the file otherwise)."""
+        costs = state.pbest_costs
+        moved = self._pbest_costs is None or not np.array_equal(costs, self._pbest_costs)
+        self._pbest_costs = np.array(costs, copy=True)
+        return self._enc.swarm_scenes(state, self._cost, self._thickness * 0.5, pbests=moved)
 
     def close(self, result: Result | None) -> None:
         if self._closed:
@@ -213,14 +227,9 @@ class McapRecorder:
             self._write(final, whole=True)
         elif swarm:
             self._iterations.saw_whole(i)
-            self._commit(i, [(S.TOPIC_SWARM, enc.swarm_parts(final)), (S.TOPIC_POINTS, enc.points_parts(final))])
-        closing = (
-            Event(EventKind.RUN_INTERRUPTED,
-                  f"run interrupted at iteration {result.iterations}: the recording is incomplete")
-            if result.interrupted
-            else Event(EventKind.RUN_COMPLETE, f"run complete: {result.stop_reason} after {result.iterations} "
-                       f"iterations, path length {result.path_length:.6g}")
-        )
+            self._commit(i, [(S.TOPIC_SWARM, enc.swarm_parts(final)), (S.TOPIC_POINTS, enc.points_parts(final)),
+                             *self._scenes(final)])
+        closing = closing_event(result)
         self._add(S.TOPIC_SUMMARY, i, enc.summary(result, self._iterations.whole))
         self._add(S.TOPIC_EVENTS, i, enc.log(i, closing))
         writer.add_metadata(S.MCAP_RUN_METADATA, _run_metadata(result, self._iterations.whole))
@@ -267,6 +276,15 @@ class McapRecorder:
             self._file = None
         if self._partial is not None:
             self._group.failed(self._partial)
+
+
+def closing_event(result: Result) -> Event:
+    """The event a recording ends with: complete, or interrupted (and so incomplete)."""
+    if result.interrupted:
+        return Event(EventKind.RUN_INTERRUPTED,
+                     f"run interrupted at iteration {result.iterations}: the recording is incomplete")
+    return Event(EventKind.RUN_COMPLETE, f"run complete: {result.stop_reason} after {result.iterations} "
+                 f"iterations, path length {result.path_length:.6g}")
 
 
 def _reason(exc: OSError) -> str:
