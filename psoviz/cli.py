@@ -127,13 +127,13 @@ def _summary(result: Any, recordings: list[Path]) -> str:
         lines.append(f"  iterations      {result.iterations} ({result.stop_reason})")
     lines.append(f"  time            {result.seconds:.2f} s")
     for path in recordings:
-        lines.append(f"  recording       {path}")
+        lines.append(f"  recording       {printable(str(path))}")
     return "\n".join(lines)
 
 
 @main.command()
 @click.argument("scenario", type=scenario_file)
-@click.option("--seed", type=click.IntRange(min=0), help="Override the scenario's pso.seed.")
+@click.option("--seed", type=click.IntRange(min=0, max=2**63 - 1), help="Override the scenario's pso.seed.")
 @click.option("--particles", type=click.IntRange(min=1), help="Override pso.particles.")
 @click.option("--iterations", type=click.IntRange(min=1), help="Override pso.iterations.")
 @click.option("--waypoints", type=click.IntRange(min=1), help="Override pso.waypoints.")
@@ -147,7 +147,7 @@ def _summary(result: Any, recordings: list[Path]) -> str:
 @click.option("--no-mcap", is_flag=True, help="Do not write the MCAP log.")
 @click.option("--spawn", is_flag=True, help="Open the Rerun viewer and stream the run live.")
 @click.option("--connect", metavar="URL", help="Stream to a running Rerun viewer (e.g. rerun+http://127.0.0.1:9876/proxy).")
-@click.option("--record-every", type=click.IntRange(min=1), default=1, show_default=True,
+@click.option("--record-every", type=click.IntRange(min=1, max=2**31 - 1), default=1, show_default=True,
               help="Record every Nth iteration (the first and the last always).")
 @click.option("--foxglove", is_flag=True,
               help="Serve the run live to Foxglove (WebSocket, 127.0.0.1 only): waits for a client, "
@@ -226,10 +226,10 @@ def validate(scenarios: tuple[Path, ...]) -> None:
         try:
             s = load_scenario(path)
         except ScenarioError as exc:
-            click.echo(f"psoviz: error: {exc}", err=True)
+            click.echo(f"psoviz: error: {printable(str(exc))}", err=True)
             failed += 1
             continue
-        click.echo(f"{path}: ok ({printable(s.name)}: {s.width:g} x {s.height:g}, {len(s.obstacles)} obstacles)")
+        click.echo(f"{printable(str(path))}: ok ({printable(s.name)}: {s.width:g} x {s.height:g}, {len(s.obstacles)} obstacles)")
     if failed:
         sys.exit(2)
 
@@ -356,15 +356,15 @@ def render(recording: Path, view: str, iteration: str, size: str, out_dir: Path,
             f"--no-mcap (psoviz info {recording} names the scenario and seed; the run is the same)")
     if iteration == "last":
         at = None
-    elif iteration.isdigit():
+    elif iteration.isascii() and iteration.isdigit():
         at = int(iteration)
     else:
         raise InputError(f"--iteration: expected a whole number or 'last', got {iteration!r}")
     views = ("2d", "3d", "metrics") if view == "all" else (view,)
     for path in rendering.render(recording, out_dir, views=views, iteration=at, size=_size(size)):
-        click.echo(str(path))
+        click.echo(printable(str(path)))
     if gif_frames:
-        click.echo(str(rendering.animate(recording, out_dir / f"{recording.stem}.gif", frames=gif_frames)))
+        click.echo(printable(str(rendering.animate(recording, out_dir / f"{recording.stem}.gif", frames=gif_frames))))
 
 
 @main.command()

@@ -10,6 +10,7 @@ way out (a run's recordings are then marked interrupted).
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 from typing import Any, NoReturn
@@ -23,9 +24,11 @@ def _terminate_as_interrupt(signum: int, frame: Any) -> None:
 
 def _interrupted() -> NoReturn:
     sys.stderr.write("psoviz: interrupted\n")
+    sys.stdout.flush()
     sys.stderr.flush()
-    # The usual exit on SIGINT; skip interpreter teardown, which a second Ctrl-C could interrupt.
-    sys.exit(EXIT_INTERRUPTED)
+    # Everything was closed on the way here; skip interpreter teardown, which a second signal could
+    # interrupt (and end with another exit code).
+    os._exit(EXIT_INTERRUPTED)
 
 
 def main() -> None:

@@ -18,7 +18,7 @@ from . import pso
 from ._version import __version__
 from .cost import SwarmCost, make_cost
 from .errors import PsovizError, RecordingError
-from .interrupts import HeldInterrupts
+from .interrupts import HeldInterrupts, signals_deferred
 from .geometry import CONTACT_TOLERANCE, path_clearance, path_collision_length, path_smoothness, polyline_length
 from .reference import Optimum, optimum_for
 from .scenario import PSOSettings, Scenario
@@ -204,12 +204,13 @@ def plan(
             _close_quietly(sink, None)
         raise
     result = _judge(scenario, cost, optimum, state, reason, time.perf_counter() - began, first_feasible)
-    errors = []
-    for sink in opened:
-        try:
-            sink.close(result)
-        except Exception as exc:  # noqa: BLE001 - every sink gets closed, the first error is reported
-            errors.append(_describe(sink, "close", exc))
+    errors: list[str] = []
+    # A Ctrl-C or SIGTERM while the files are finished waits until every one is (then raises).
+    # A sink that keeps serving until Ctrl-C (a live server) closes after them, interruptible.
+    serving = [sink for sink in opened if getattr(sink, "serves_until_interrupted", False)]
+    with signals_deferred():
+        _close_all([sink for sink in opened if sink not in serving], result, errors)
+    _close_all(serving, result, errors)
     if errors:
         raise RecordingError(errors[0])
     return result
@@ -279,6 +280,14 @@ def _call(sink: Observer, stage: str, argument: Any) -> None:
         raise
     except Exception as exc:  # a recorder's fault stops the run with its own words
         raise RecordingError(_describe(sink, stage, exc)) from exc
+
+
+def _close_all(sinks: list[Observer], result: Result, errors: list[str]) -> None:
+    for sink in sinks:
+        try:
+            sink.close(result)
+        except Exception as exc:  # noqa: BLE001 - every sink gets closed, the first error is reported
+            errors.append(_describe(sink, "close", exc))
 
 
 def _close_quietly(sink: Observer, result: Result | None) -> None:

@@ -17,6 +17,7 @@ it imports nothing heavy until a test asks for the fixture.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import re
 import tempfile
@@ -53,8 +54,15 @@ def pytest_terminal_summary(terminalreporter: Any, exitstatus: int, config: pyte
 
 
 def _label(text: str) -> str:
-    """A test's name as a file stem: parametrize ids may hold any character."""
-    return re.sub(r"[^A-Za-z0-9_.-]+", "-", text).strip(".-")[:120] or "golden"
+    """A test's name as a file stem: parametrize ids may hold any character.
+
+    Where the stem is not the text itself, a short hash of the text keeps two ids that read
+    alike (``[a/b]`` and ``[a b]``) apart.
+    """
+    stem = re.sub(r"[^A-Za-z0-9_.-]+", "-", text).strip(".-")[:120] or "golden"
+    if stem != text:
+        stem += "-" + hashlib.sha256(text.encode("utf-8", "surrogatepass")).hexdigest()[:8]
+    return stem
 
 
 class GoldenRecorder:
@@ -68,7 +76,8 @@ class GoldenRecorder:
     def path_for(self, name: str | None = None) -> Path:
         """Where the golden of this test (and ``name``, for a test with several) is kept."""
         node = self._request.node
-        stem = _label(node.name if name is None else f"{node.name}.{name}")
+        test = node.nodeid.split("::", 1)[-1].replace("::", ".")  # Class.test[params]: unique in its module
+        stem = _label(test if name is None else f"{test}.{name}")
         configured = self._request.config.getini("psoviz_golden_dir")
         module = Path(str(node.path))
         base = Path(self._request.config.rootpath, configured) if configured else module.parent / "goldens"

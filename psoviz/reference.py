@@ -17,10 +17,10 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from .geometry import CONTACT_TOLERANCE, interior_length, outside_length, seam_length
-from .grid import blocked_cells  # also re-exported here, where it was first
+from .grid import blocked_cells
 from .scenario import Scenario
 
-__all__ = ["Optimum", "visibility_optimum", "grid_optimum", "blocked_cells", "optimum_for"]
+__all__ = ["Optimum", "numpy_visibility_optimum", "visibility_optimum", "grid_optimum", "optimum_for"]
 
 
 @dataclass(frozen=True)

@@ -117,10 +117,14 @@ def run_scenario(
         notes.append(f"scenario name {printable(repr(problem.name))} is not a plain file name; "
                      f"the files are named {printable(stem)}.*")
     recorders = _sinks(problem, recording)
+    written: list[int] = []  # whether an iteration reached the sinks, for what an interrupt means
     with sigterm_as_interrupt() if interrupt_on_sigterm else contextlib.nullcontext():
         try:
-            result = plan(problem, observers=[*recorders, *observers], optimum=optimum)
-        except KeyboardInterrupt:  # before the first iteration: nothing was recorded
+            result = plan(problem, observers=[*recorders, *observers, lambda s: written or written.append(1)],
+                          optimum=optimum)
+        except KeyboardInterrupt:
+            if written:  # while the finished run's files were closed: they are complete
+                raise
             raise InterruptedBeforeFirstIteration from None
     files = [r.path for r in recorders if getattr(r, "path", None) is not None]
     figures: list[Path] = []

@@ -78,7 +78,7 @@ class PSOSettings:
     merge_share: bool = setting(True, "bool")  # at the merge, particles outside gbest's sub-swarm take gbest as pbest
     mode: str = setting("continuous", "choice", choices=MODES)  # "continuous" waypoints or paper's "cells"
     init: str = setting("random", "choice", choices=INITIALIZATIONS)  # "random" or "expert" (seeded by the exact optimum)
-    seed: int = setting(0, "count", minimum=0)
+    seed: int = setting(0, "count", minimum=0, maximum=2**63 - 1)
 
     def __post_init__(self) -> None:
         check_settings(self, "PSOSettings")

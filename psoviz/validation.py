@@ -76,9 +76,16 @@ def number(f: Fields, where: str, value: Any, minimum: float | None = None, posi
     return float(value)
 
 
-def count(f: Fields, where: str, value: Any, minimum: int = 1) -> int:
+# Counts are stored as 32-bit integers by the recordings (seeds: 64-bit), and nothing larger is a run.
+MAX_COUNT = 2**31 - 1
+MAX_SEED = 2**63 - 1
+
+
+def count(f: Fields, where: str, value: Any, minimum: int = 1, maximum: int = MAX_COUNT) -> int:
     if not isinstance(value, int) or isinstance(value, bool) or value < minimum:
         f.fail(where, f"expected a whole number >= {minimum}", value)
+    if value > maximum:
+        f.fail(where, f"expected a whole number <= {maximum}", value)
     return int(value)
 
 

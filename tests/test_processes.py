@@ -156,3 +156,26 @@ def test_help_and_version_load_no_numerical_or_recording_library(args):
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_a_signal_while_the_files_are_closed_waits_for_them_and_leaves_them_whole(tmp_path):
+    import psoviz
+    from helpers import small_scenario
+    from psoviz.formats.info import recording_info
+    from psoviz.formats.mcap.recorder import McapRecorder
+
+    class SignalsAtClose:
+        def open(self, run):
+            pass
+
+        def write(self, state):
+            pass
+
+        def close(self, result):
+            os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C while the sinks are being closed
+
+    path = tmp_path / "run.mcap"
+    with pytest.raises(KeyboardInterrupt):
+        psoviz.plan(small_scenario(10, 5), observers=[SignalsAtClose(), McapRecorder(path)])
+    assert recording_info(path)["complete"] is True  # the recorder after it still finished its file
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.mcap"]

@@ -61,3 +61,28 @@ def test_a_changed_run_fails_with_the_first_divergence_and_no_psoviz_frames(proj
     # The traceback ends in the user's test: psoviz's own frames are hidden.
     assert "psoviz_golden(scenario)" in out
     assert "pytest_plugin.py" not in out and "psoviz/testing.py" not in out
+
+
+def test_tests_of_the_same_name_in_two_classes_and_alike_ids_get_goldens_of_their_own(pytester):
+    pytester.makepyfile(test_names=f"""
+import pytest, psoviz
+
+def scenario(c1):
+    return psoviz.load_scenario({str(SCENARIOS / "one_obstacle.yaml")!r}).with_pso(particles=8, iterations=4, c1=c1)
+
+class TestA:
+    def test_run(self, psoviz_golden):
+        psoviz_golden(scenario(1.4))
+
+class TestB:
+    def test_run(self, psoviz_golden):
+        psoviz_golden(scenario(1.6))
+
+@pytest.mark.parametrize("label, c1", [("a/b", 1.3), ("a b", 1.7)])
+def test_ids(psoviz_golden, label, c1):
+    psoviz_golden(scenario(c1))
+""")
+    pytester.runpytest_subprocess("--psoviz-update-goldens").assert_outcomes(passed=4)
+    goldens = sorted(p.name for p in (pytester.path / "goldens" / "test_names").iterdir())
+    assert len(goldens) == 4, goldens
+    pytester.runpytest_subprocess().assert_outcomes(passed=4)

@@ -44,6 +44,10 @@ def test_fields_outside_pso_by_their_paths():
     ("obstacles[9].size=[1, 1]", "three_obstacles.yaml: --set 'obstacles[9].size': there is no item 9 to set"),
     ("name.first=x", "three_obstacles.yaml: --set 'name.first': first is not inside a mapping"),
     ("pso.c1=[1,", "--set 'pso.c1=[1,': the value is not valid YAML"),
+    ("pso.seed=9223372036854775808",  # 2**63: the recordings store seeds in 64 bits
+     "three_obstacles.yaml: pso.seed: expected a whole number <= 9223372036854775807, got 9223372036854775808"),
+    ("pso.iterations=2147483648", "three_obstacles.yaml: pso.iterations: expected a whole number <= 2147483647, "
+                                  "got 2147483648"),
 ])
 def test_a_wrong_assignment_is_refused_as_the_file_would_be(assignment, message):
     with pytest.raises(psoviz.ScenarioError) as refused:

@@ -58,6 +58,8 @@ class FoxgloveServer(McapRecorder):
     after the run (None: until Ctrl-C). ``on_ready`` is called with the server's URL once it listens.
     """
 
+    serves_until_interrupted = True  # closed after the files, and a Ctrl-C then ends the serving
+
     def __init__(self, port: int = DEFAULT_PORT, *, record_every: int = 1, wait: float | None = None,
                  rate: float = 0.0, linger: float | None = 0.0, on_ready: Any = None):
         if not 0 <= port <= 65535:

@@ -11,7 +11,7 @@ whole RRD stream of its own (``RRF2`` header, the messages, an end message and a
 ``RRF2FOOT`` footer), so reading it in blocks gives a file of many concatenated streams,
 which ``rerun rrd verify`` rejects ("Corrupt RRD manifest"); read once at the end it holds
 the whole recording in memory (measured). A pipe keeps Rerun's own single stream, byte for
-byte what the FileSink writes to a file, and memory flat (the pipe's 64 KiB buffer applies
+byte what the FileSink writes to a file, and memory flat (the pipe's 1 MiB buffer applies
 back-pressure to Rerun's writer thread).
 
 Linux only (the FileSink is given ``/proc/self/fd/N`` of the pipe's write end):
