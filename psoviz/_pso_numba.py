@@ -9,10 +9,11 @@ from __future__ import annotations
 
 from numba import njit
 
-_JIT = dict(cache=True, nogil=True, error_model="numpy")
+from ._numba_support import JIT
 
 
-@njit(**_JIT)
+
+@njit(**JIT)
 def _maximum(a, b):
     """np.maximum: NaN propagates."""
     if a != a or b != b:
@@ -20,14 +21,14 @@ def _maximum(a, b):
     return a if a >= b else b
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _minimum(a, b):
     if a != a or b != b:
         return a + b
     return a if a <= b else b
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def move(x, v, pbest, social, r1, r2, r3, tau, rho, omega, c1, c2, low, high, lower, upper, positions, velocities):
     """pso.move into ``positions`` and ``velocities`` ``(n, K, 2)``; ``tau`` < 0 without GCPSO.
 

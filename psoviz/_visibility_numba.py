@@ -11,42 +11,24 @@ import math
 import numpy as np
 from numba import njit
 
-_JIT = dict(cache=True, nogil=True, error_model="numpy")  # error_model: 1/0 is inf, as in numpy
+from ._numba_support import JIT, fmax, fmin
 
 
-@njit(**_JIT)
-def _fmin(a, b):
-    """np.fmin: the other operand when one is NaN."""
-    if a != a:
-        return b
-    if b != b:
-        return a
-    return a if a <= b else b
 
-
-@njit(**_JIT)
-def _fmax(a, b):
-    if a != a:
-        return b
-    if b != b:
-        return a
-    return a if a >= b else b
-
-
-@njit(**_JIT)
+@njit(**JIT)
 def _interior(ox, oy, ix, iy, length, r):
     """geometry.interior_length for one segment and one rectangle, the same operations in order."""
     t0x = (r[0] - ox) * ix
     t1x = (r[2] - ox) * ix
     t0y = (r[1] - oy) * iy
     t1y = (r[3] - oy) * iy
-    enter = _fmax(_fmax(0.0, _fmin(t0x, t1x)), _fmin(t0y, t1y))
-    leave = _fmin(_fmin(1.0, _fmax(t0x, t1x)), _fmax(t0y, t1y))
+    enter = fmax(fmax(0.0, fmin(t0x, t1x)), fmin(t0y, t1y))
+    leave = fmin(fmin(1.0, fmax(t0x, t1x)), fmax(t0y, t1y))
     gap = leave - enter
     return (gap if gap > 0.0 else 0.0) * length
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _seam(ax, ay, bx, by, cand, ncand, rects, slabs, tol):
     """geometry.seam_length of one axis-parallel segment among the candidate rectangles and the slabs."""
     if ay == by and ax != bx:
@@ -98,7 +80,7 @@ def _seam(ax, ay, bx, by, cand, ncand, rects, slabs, tol):
     return total
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _blocked(ax, ay, bx, by, rects, slabs, use_slabs, grid, cell_start, cell_items, stamp, mark, cand, tol):
     """Whether segment a-b is blocked: inside open interiors (summed) > tol, or along a seam > tol.
 
@@ -155,7 +137,7 @@ def _blocked(ax, ay, bx, by, rects, slabs, use_slabs, grid, cell_start, cell_ite
     return False
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _column_rows(ax, ay, bx, by, dx, dy, col, gx, gy, cs, ny, pad):
     """The grid rows segment a-b meets in column ``col``, as (first, stop, step) in its direction."""
     xl = max(gx + col * cs, min(ax, bx))  # the column's x range clipped to the segment
@@ -180,7 +162,7 @@ NSUB = 16  # sub-bins per bin: a bin is hidden by several obstacles, each hiding
 MAX_RINGS = 16  # the cull looks for obstacles at most this many grid cells away
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _pseudo_angle(dx, dy):
     """A monotone stand-in for atan2 in [0, 4): 0 along +x, 1 along +y, 2 along -x, 3 along -y.
 
@@ -194,7 +176,7 @@ def _pseudo_angle(dx, dy):
     return a if a < 4.0 else a - 4.0
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _bins(dx, dy):
     """The cull's bins of direction (dx, dy) and of its reverse; dx, dy both nonzero.
 
@@ -211,7 +193,7 @@ def _bins(dx, dy):
     return q * q4 + k, ((q + 2) % 4) * q4 + k
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _occlude_from_inside(px, py, r, sub, h):
     """An obstacle whose closed extent holds the node: the quadrants (exact, by the signs of dx
     and dy, as :func:`_bins` assigns them) whose every direction enters its open interior at
@@ -235,7 +217,7 @@ def _occlude_from_inside(px, py, r, sub, h):
                     sub[b] = far
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _occlude(px, py, ci, ri, reach, prev, rects, grid, cell_start, cell_items, stamp, mark, sub, ang,
              dist, h, row_hidden):
     """occlusion's work for one node over the obstacles within ``reach`` cells: fills ``sub``.
@@ -296,7 +278,7 @@ def _occlude(px, py, ci, ri, reach, prev, rects, grid, cell_start, cell_items, s
                         sub[bb] = far
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _direction(a):
     """A direction (unnormalized) of pseudo-angle a in [0, 4]."""
     q = min(int(a), 3)
@@ -310,7 +292,7 @@ def _direction(a):
     return f, f - 1.0
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _exit(px, py, ux, uy, box):
     """Distance from p, inside the closed box, to the box's boundary along direction u."""
     t = np.inf
@@ -325,7 +307,7 @@ def _exit(px, py, ux, uy, box):
     return max(t, 0.0) * math.sqrt(ux * ux + uy * uy)
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _box_reach(px, py, box, b):
     """The farthest point of the closed box from p within bin b's directions (p in the box).
 
@@ -367,7 +349,7 @@ def _box_reach(px, py, box, b):
 # ``in_box``: all nodes lie in the closed ``box``; then no node lies beyond the box's boundary,
 # and a bin's distance is at most the farthest boundary point in it (times 1 + 1e-9).
 #
-@njit(**_JIT)
+@njit(**JIT)
 def occlusion(nodes, kind, rects, grid, cell_start, cell_items, rings, h, box, in_box):
     """(N, NBINS): for each node and direction bin, a distance beyond which everything is hidden."""
     n = nodes.shape[0]
@@ -414,7 +396,7 @@ def occlusion(nodes, kind, rects, grid, cell_start, cell_items, rings, h, box, i
     return hidden
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _pair(i, j, nodes, kind, hidden, rects, slabs, outside, grid, cell_start, cell_items, stamp, mark, cand, tol):
     """Whether pair (i, j) is an edge: tangent at both ends, not culled, not blocked."""
     ax, ay = nodes[i, 0], nodes[i, 1]
@@ -439,7 +421,7 @@ def _pair(i, j, nodes, kind, hidden, rects, slabs, outside, grid, cell_start, ce
                         grid, cell_start, cell_items, stamp, mark, cand, tol)
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _cell_hidden(px, py, x0, y0, x1, y1, row):
     """Whether every point of the closed cell [x0, x1] x [y0, y1] off p's axes lies beyond p's
     cull distance ``row[bin]`` in its direction (so no node in it can be an edge of p's)."""
@@ -483,7 +465,7 @@ def _cell_hidden(px, py, x0, y0, x1, y1, row):
 # length. (A collinear row of nodes along a free line was O(row^2) tests; on a lattice, most.)
 # ``outside[v]``: v lies outside the closed box (then its segments are tested against the slabs).
 #
-@njit(**_JIT)
+@njit(**JIT)
 def visible_edges(nodes, kind, hidden, rects, slabs, outside, grid, cell_start, cell_items,
                   node_start, node_items, axis_pairs, in_box, tol):
     """All visible node pairs (i < j) that could be edges of a shortest path."""
@@ -535,7 +517,7 @@ def visible_edges(nodes, kind, hidden, rects, slabs, outside, grid, cell_start, 
     return ei[:m], ej[:m]
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _push(ei, ej, m, i, j):
     """Append edge (i, j) at position ``m``, doubling the arrays when full."""
     if m == len(ei):
@@ -545,7 +527,7 @@ def _push(ei, ej, m, i, j):
     return ei, ej, m + 1
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _grow(ei, ej, m):
     cap = 2 * len(ei)
     ni = np.empty(cap, np.int64)

@@ -19,9 +19,8 @@ PACKAGE = ROOT / "psoviz"
 # Bottom to top: a module may import its own layer and the ones below, never one above.
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("core", ("errors", "events", "interrupts", "text", "untrusted", "budget", "validation", "scenario",
-              "scenario_yaml", "geometry",
-              "grid", "cost", "visibility", "_visibility_numba", "reference", "_pso_numba", "pso", "planner",
-              "_version")),
+              "scenario_yaml", "geometry", "grid", "cost", "visibility", "_numba_support", "_visibility_numba",
+              "reference", "_pso_numba", "pso", "planner", "_version")),
     ("formats", ("outputs", "rerun_binary", "formats")),
     ("viewer", ("children", "render")),
     ("workflows", ("run", "sweep", "gallery", "testing", "pytest_plugin", "notebook")),

@@ -14,12 +14,13 @@ import math
 import numpy as np
 from numba import njit
 
-_JIT = dict(cache=True, nogil=True, error_model="numpy")  # error_model: 1/0 is inf, as in numpy
+from .._numba_support import JIT, fmax, fmin
+
 
 _BLOCK = 128  # numpy's PW_BLOCKSIZE
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _leaf(values, lo, n):
     """numpy's pairwise_sum of ``values[lo:lo + n]`` for n <= 128: one block, eight accumulators."""
     if n < 8:
@@ -47,7 +48,7 @@ def _leaf(values, lo, n):
     return res
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _pairwise(values, n):
     """numpy's pairwise_sum of ``values[:n]`` (``np.add.reduce`` on a contiguous axis).
 
@@ -80,47 +81,28 @@ def _pairwise(values, n):
     return sums[0]
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _sum(values, n):
     """``values[:n].sum()``: the reduction starts from add's identity, 0.0."""
     return 0.0 + _pairwise(values, n)
 
 
-@njit(**_JIT)
-def _fmin(a, b):
-    """np.fmin: the other operand when one is NaN."""
-    if a != a:
-        return b
-    if b != b:
-        return a
-    return a if a <= b else b
-
-
-@njit(**_JIT)
-def _fmax(a, b):
-    if a != a:
-        return b
-    if b != b:
-        return a
-    return a if a >= b else b
-
-
-@njit(**_JIT)
+@njit(**JIT)
 def _interior(ox, oy, ix, iy, length, x0, y0, x1, y1):
     """geometry.interior_length of one segment and one rectangle, the same operations in order."""
     t0x = (x0 - ox) * ix
     t1x = (x1 - ox) * ix
     t0y = (y0 - oy) * iy
     t1y = (y1 - oy) * iy
-    enter = _fmax(_fmax(0.0, _fmin(t0x, t1x)), _fmin(t0y, t1y))
-    leave = _fmin(_fmin(1.0, _fmax(t0x, t1x)), _fmax(t0y, t1y))
+    enter = fmax(fmax(0.0, fmin(t0x, t1x)), fmin(t0y, t1y))
+    leave = fmin(fmin(1.0, fmax(t0x, t1x)), fmax(t0y, t1y))
     gap = leave - enter
     if gap != gap:
         return gap * length
     return (gap if gap > 0.0 else 0.0) * length
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _nan_min(a, b):
     """np.minimum: NaN propagates."""
     if a != a or b != b:
@@ -128,14 +110,14 @@ def _nan_min(a, b):
     return a if a <= b else b
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _nan_max(a, b):
     if a != a or b != b:
         return a + b
     return a if a >= b else b
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _escape(ox, oy, dx, dy, x0, y0, x1, y1):
     """geometry.escape_depth of one colliding segment and rectangle."""
     length = _nan_max(math.sqrt(dy * dy + dx * dx), 1e-300)
@@ -149,7 +131,7 @@ def _escape(ox, oy, dx, dy, x0, y0, x1, y1):
     return _nan_max(_nan_min(-low, high), 0.0)
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _slab(a, d, lo, hi):
     """clipped_fraction's closed slab of one axis: (t_enter, t_exit)."""
     if d == 0.0:
@@ -162,7 +144,7 @@ def _slab(a, d, lo, hi):
     return t_hi, t_lo
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _outside(ax, ay, bx, by, box):
     """geometry.outside_length of one segment (0 when both ends are in the box, as there)."""
     if (box[0] <= ax and box[1] <= ay and ax <= box[2] and ay <= box[3]
@@ -178,7 +160,7 @@ def _outside(ax, ay, bx, by, box):
     return _nan_max(length * (1.0 - inside), 0.0)
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def _seam(ax, ay, bx, by, walls, lines_x, lines_y, cuts, widths):
     """geometry.seam_length of one segment among ``walls`` (obstacles and border frame)."""
     if ay == by and ax != bx:
@@ -214,7 +196,7 @@ def _seam(ax, ay, bx, by, walls, lines_x, lines_y, cuts, widths):
     return 0.0 + _sum(widths, 2 * m + 1)
 
 
-@njit(**_JIT)
+@njit(**JIT)
 def path_terms(positions, start, goal, rects, box, walls, lines_x, lines_y, seams, tolerance, penalty, offset,
                out, free):
     """PathCost's terms per particle: ``out`` (3, n) length, collision, bounds; ``free`` (n,) bool."""
