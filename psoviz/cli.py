@@ -409,7 +409,7 @@ def view(recording: Path, web: bool, port: int, grpc_port: int) -> None:
     except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (see psoviz.launch): the viewer goes with psoviz
         stop_child(viewer)
         raise
-    sys.exit(code)
+    sys.exit(code if code >= 0 else 128 - code)  # killed by signal N: the shell's 128 + N
 
 
 @main.command()

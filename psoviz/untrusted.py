@@ -76,6 +76,17 @@ class _GuardedLoader(yaml.SafeLoader):
         finally:
             self._path.pop()
 
+    def construct_mapping(self, node: Any, deep: bool = False) -> Any:
+        # YAML lets a key repeat and keeps the last; in a scenario that hides a mistake.
+        seen: set[Any] = set()
+        for key_node, _ in node.value:
+            key = key_node.value if isinstance(key_node, yaml.ScalarNode) else None
+            if key is not None and key in seen:
+                raise UntrustedInputError(f"line {key_node.start_mark.line + 1}: the key "
+                                          f"{str(key)[:40]!r} appears twice in one mapping")
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
     def _where(self) -> str:
         keys = [step for step in self._path[1:4] if step]  # [0] is the document itself
         if not keys:

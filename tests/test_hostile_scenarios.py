@@ -65,6 +65,7 @@ HOSTILE = {
     "a name that is not text": ('name: "bad\\ud800name"\n' + BASE, "name"),
     "a coefficient that overflows": ("name: o\n" + BASE + "pso:\n  c1: 1.0e+308\n", "pso.c1"),
     "a world that overflows": ("name: o\ngrid: [1.0e+300, 10]\nstart: [0.5, 0.5]\ngoal: [9.5, 9.5]\n", "grid"),
+    "a key given twice": ("name: first\n" + BASE + "name: second\n", "'name' appears twice"),
     "a huge value": ("name: " + "x" * 100_000 + "\n" + BASE + "pso:\n  init: " + "y" * 100_000 + "\n", "pso.init"),
 }
 
