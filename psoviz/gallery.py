@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
+from .outputs import write_atomically
 from .errors import InputError
 
 __all__ = ["PAPER", "PaperEnvironment", "GalleryEntry", "Gallery", "build_gallery", "map_size", "readme_text"]
@@ -151,7 +152,7 @@ def compress_png(path: Path, max_bytes: int = MAX_PNG_BYTES) -> int:
         image.quantize(colors=256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE).save(
             out, format="PNG", optimize=True
         )
-    path.write_bytes(out.getvalue())
+    write_atomically(path, out.getvalue())
     return out.tell()
 
 

@@ -16,7 +16,7 @@ from typing import Iterable
 
 from .errors import RecordingError
 
-__all__ = ["file_stem", "check_outputs", "PartialFile"]
+__all__ = ["file_stem", "check_outputs", "PartialFile", "write_atomically"]
 
 # Bytes, not characters: most file systems cap a name at 255 bytes, and the stem still gets a
 # suffix (".mcap", "-figures") and, while written, a random part and ".partial".
@@ -126,3 +126,26 @@ class PartialFile:
             found = os.lstat(self.temp)
             if (found.st_dev, found.st_ino) == self._identity:  # never someone else's file
                 self.temp.unlink()
+
+
+def write_atomically(path: str | os.PathLike[str], data: bytes) -> Path:
+    """Write ``data`` to ``path`` the way recordings are written: a unique temporary file, created
+    exclusively beside it (a planted symlink is never followed), renamed onto ``path`` when whole."""
+    path = Path(path)
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".partial")
+    try:
+        with os.fdopen(handle, "wb") as stream:
+            stream.write(data)
+        os.chmod(temporary, 0o666 & ~_umask())  # mkstemp's 0600 would make a figure private
+        os.replace(temporary, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(temporary)
+        raise
+    return path
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask

@@ -7,6 +7,7 @@ are returned in job order, not in completion order.
 
 from __future__ import annotations
 
+import io
 import csv
 import json
 import math
@@ -17,6 +18,7 @@ from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
+from .outputs import write_atomically
 from .errors import InputError
 from .planner import plan
 from .reference import Optimum, optimum_for
@@ -175,10 +177,11 @@ def summarize(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def write_csv(rows: Sequence[dict[str, Any]], path: Path) -> None:
-    with path.open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=ROW_FIELDS)
-        writer.writeheader()
-        writer.writerows(rows)
+    text = io.StringIO(newline="")
+    writer = csv.DictWriter(text, fieldnames=ROW_FIELDS)
+    writer.writeheader()
+    writer.writerows(rows)
+    write_atomically(path, text.getvalue().encode("utf-8"))
 
 
 def _plain(value: Any) -> Any:
@@ -190,7 +193,7 @@ def write_json(rows: Sequence[dict[str, Any]], summary: Sequence[dict[str, Any]]
         "runs": [{k: _plain(v) for k, v in r.items()} for r in rows],
         "summary": [{k: _plain(v) for k, v in r.items()} for r in summary],
     }
-    path.write_text(json.dumps(data, indent=1) + "\n")
+    write_atomically(path, (json.dumps(data, indent=1) + "\n").encode("utf-8"))
 
 
 def plot_gaps(rows: Sequence[dict[str, Any]], path: Path) -> None:

@@ -184,3 +184,15 @@ def test_a_temporary_file_swapped_for_a_link_mid_run_is_not_renamed_into_place(t
         psoviz.plan(scenario, observers=[recorder, swap])
     assert victim.read_text() == "precious"
     assert not target.exists() and not target.is_symlink()
+
+
+def test_figures_and_tables_are_written_like_recordings_never_through_a_planted_link(tmp_path):
+    from psoviz.outputs import write_atomically
+
+    victim = tmp_path / "victim.txt"
+    victim.write_text("keep me")
+    (tmp_path / "out.png").symlink_to(victim)
+    write_atomically(tmp_path / "out.png", b"\x89PNG figure")
+    assert victim.read_text() == "keep me"  # the link was replaced, its target never opened
+    assert (tmp_path / "out.png").read_bytes() == b"\x89PNG figure" and not (tmp_path / "out.png").is_symlink()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.png", "victim.txt"]

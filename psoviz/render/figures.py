@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 from typing import Iterable, Sequence
 
+from ..outputs import write_atomically
 from ..errors import InputError
 from ..formats.rrd.blueprint import VIEWS
 from ..formats.rrd.recording_info import RecordingInfo, check_iteration, read_recording_info
@@ -120,5 +121,6 @@ def make_gif(
     durations[-1] = max(step, int(hold_last * 1000))
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    indexed[0].save(out, format="GIF", save_all=True, append_images=indexed[1:], duration=durations, loop=0)
-    return out
+    gif = io.BytesIO()
+    indexed[0].save(gif, format="GIF", save_all=True, append_images=indexed[1:], duration=durations, loop=0)
+    return write_atomically(out, gif.getvalue())

@@ -32,6 +32,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from ..outputs import write_atomically
 from ..errors import InputError, RenderError
 from ..formats.rrd import schema
 from ..formats.rrd.blueprint import VIEWS, blueprint, view_name
@@ -136,9 +137,7 @@ class Viewer:
 
     def save(self, out: str | Path, iteration: int | None = None) -> Path:
         """Write the view at ``iteration`` to the PNG file ``out``."""
-        out = Path(out)
-        out.write_bytes(self.shot(iteration))
-        return out
+        return write_atomically(out, self.shot(iteration))
 
     # internals
 
