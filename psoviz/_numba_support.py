@@ -1,4 +1,4 @@
-"""What psoviz's compiled kernels share: one set of numba options and numpy's NaN-aware min and max.
+"""What psoviz's compiled kernels share: one set of numba options and numpy's four minima and maxima.
 
 Imported only by the kernel modules (which are imported on first use), so nothing else loads numba.
 """
@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from numba import njit
 
-__all__ = ["JIT", "fmax", "fmin"]
+__all__ = ["JIT", "fmax", "fmin", "maximum", "minimum"]
 
 # cache: compiled once per machine (in __pycache__); error_model "numpy": 1/0 is inf, as in numpy.
 JIT = dict(cache=True, nogil=True, error_model="numpy")
@@ -30,4 +30,20 @@ def fmax(a, b):
         return b
     if b != b:
         return a
+    return a if a >= b else b
+
+
+@njit(**JIT)
+def minimum(a, b):
+    """np.minimum: NaN propagates."""
+    if a != a or b != b:
+        return a + b
+    return a if a <= b else b
+
+
+@njit(**JIT)
+def maximum(a, b):
+    """np.maximum: NaN propagates."""
+    if a != a or b != b:
+        return a + b
     return a if a >= b else b

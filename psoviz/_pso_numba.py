@@ -9,23 +9,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._numba_support import JIT
-
-
-
-@njit(**JIT)
-def _maximum(a, b):
-    """np.maximum: NaN propagates."""
-    if a != a or b != b:
-        return a + b
-    return a if a >= b else b
-
-
-@njit(**JIT)
-def _minimum(a, b):
-    if a != a or b != b:
-        return a + b
-    return a if a <= b else b
+from ._numba_support import JIT, maximum, minimum
 
 
 @njit(**JIT)
@@ -45,8 +29,8 @@ def move(x, v, pbest, social, r1, r2, r3, tau, rho, omega, c1, c2, low, high, lo
                 else:  # eq. (3)
                     w = (omega * vi + (c1 * r1[p, j, d]) * (pbest[p, j, d] - xi)
                          + (c2 * r2[p, j, d]) * (social[sp, j, d] - xi))
-                w = _minimum(_maximum(w, low[p, j, d]), high[p, j, d])
+                w = minimum(maximum(w, low[p, j, d]), high[p, j, d])
                 moved = xi + w  # eq. (4)
-                at = _minimum(_maximum(moved, lower[p, j, d]), upper[p, j, d])
+                at = minimum(maximum(moved, lower[p, j, d]), upper[p, j, d])
                 positions[p, j, d] = at
                 velocities[p, j, d] = 0.0 if at != moved else w

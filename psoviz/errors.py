@@ -54,3 +54,12 @@ class RenderError(PsovizError, RuntimeError):
 
 class NoAdapterError(RenderError):
     """No graphics adapter: the viewer cannot render on this machine at all."""
+
+
+def unreadable(path: object, exc: OSError, expected: str) -> str:
+    """The one line for a file psoviz was asked to read and could not open."""
+    if isinstance(exc, FileNotFoundError):
+        return f"{path}: no such file"
+    if isinstance(exc, IsADirectoryError):
+        return f"{path}: is a directory, expected {expected}"
+    return f"{path}: cannot read ({exc.strerror or exc})"

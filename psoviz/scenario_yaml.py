@@ -15,7 +15,7 @@ from typing import Any, Sequence
 
 import yaml
 
-from .errors import ScenarioError
+from .errors import ScenarioError, unreadable
 from .scenario import Obstacle, PSOSettings, Scenario
 from .text import shown
 from .untrusted import UntrustedInputError, load_yaml, read_text
@@ -108,14 +108,10 @@ def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> Scenario:
     source = path.name
     try:
         data = load_yaml(read_text(path))
-    except FileNotFoundError:
-        raise ScenarioError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise ScenarioError(f"{path}: is a directory, expected a scenario YAML file") from None
     except UntrustedInputError as exc:
         raise ScenarioError(f"{path}: {exc}") from None
     except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read ({exc.strerror or exc})") from None
+        raise ScenarioError(unreadable(path, exc, "a scenario YAML file")) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}: " if mark is not None else ""

@@ -57,3 +57,17 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     for item in items:
         if "renderer" in getattr(item, "fixturenames", ()):
             item.add_marker(pytest.mark.slow)
+
+
+@pytest.fixture(scope="session")
+def small_rrd(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A small .rrd of one_obstacle (10 particles, 5 iterations), written by `psoviz run`."""
+    from click.testing import CliRunner
+
+    from psoviz.cli import main
+
+    out = tmp_path_factory.mktemp("small-rrd")
+    result = CliRunner().invoke(main, ["run", str(SCENARIOS / "one_obstacle.yaml"), "--particles", "10",
+                                       "--iterations", "5", "--out", str(out), "--no-mcap", "-q"])
+    assert result.exit_code == 0, result.output
+    return out / "one_obstacle.rrd"

@@ -84,6 +84,16 @@ def free_point(rng: np.random.Generator, rects: np.ndarray, size: int) -> np.nda
             return p
 
 
+def random_problem(rng: np.random.Generator, size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A random world with a free start and a free goal apart from it."""
+    rects = random_world(rng, size)
+    start = free_point(rng, rects, size)
+    goal = free_point(rng, rects, size)
+    while np.array_equal(goal, start):
+        goal = free_point(rng, rects, size)
+    return rects, start, goal
+
+
 @pytest.mark.parametrize("seed", range(40))
 def test_every_path_psoviz_calls_collision_free_is_free_for_the_referee(seed: int) -> None:
     rng = np.random.default_rng(seed)
@@ -117,10 +127,7 @@ def test_every_path_psoviz_calls_collision_free_is_free_for_the_referee(seed: in
 def test_the_cost_calls_a_path_free_exactly_when_the_verdict_does(seed: int) -> None:
     rng = np.random.default_rng(1000 + seed)
     size = 8
-    rects = random_world(rng, size)
-    start, goal = free_point(rng, rects, size), free_point(rng, rects, size)
-    if np.array_equal(start, goal):
-        return
+    rects, start, goal = random_problem(rng, size)
     cost = make_cost(scenario(rects.tolist(), start, goal, size=size, waypoints=3))
     positions = rng.integers(0, 2 * size + 1, size=(50, 3, 2)) / 2
     terms = cost(positions)
@@ -134,10 +141,7 @@ def test_the_cost_calls_a_path_free_exactly_when_the_verdict_does(seed: int) -> 
 def test_the_exact_optimum_equals_the_referees_visibility_graph_optimum(seed: int) -> None:
     rng = np.random.default_rng(2000 + seed)
     size = 8
-    rects = random_world(rng, size)
-    start, goal = free_point(rng, rects, size), free_point(rng, rects, size)
-    if np.array_equal(start, goal):
-        return
+    rects, start, goal = random_problem(rng, size)
     ours = psoviz.visibility_optimum(scenario(rects.tolist(), start, goal, size=size)).length
     theirs = referee_optimum(start, goal, rects, np.array([0.0, 0.0, size, size]))
     if math.isinf(theirs):

@@ -11,22 +11,11 @@ import time
 from pathlib import Path
 
 import pytest
-from click.testing import CliRunner
 
-from psoviz.cli import main
 
 from helpers import SCENARIOS
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")]
-
-
-@pytest.fixture(scope="module")
-def recording(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("processes")
-    result = CliRunner().invoke(main, ["run", str(SCENARIOS / "one_obstacle.yaml"), "--particles", "10",
-                                       "--iterations", "5", "--out", str(out), "--no-mcap", "-q"])
-    assert result.exit_code == 0, result.output
-    return out / "one_obstacle.rrd"
 
 
 def _psoviz(*args: str) -> subprocess.Popen:
@@ -71,8 +60,8 @@ def _gone(pid: int, timeout: float = 15) -> bool:
 
 
 @pytest.mark.parametrize("signum", [signal.SIGKILL, signal.SIGTERM], ids=["SIGKILL", "SIGTERM"])
-def test_the_headless_viewer_dies_with_a_killed_render(recording, tmp_path, signum, renderer):
-    process = _psoviz("render", str(recording), "--view", "all", "--out", str(tmp_path))
+def test_the_headless_viewer_dies_with_a_killed_render(small_rrd, tmp_path, signum, renderer):
+    process = _psoviz("render", str(small_rrd), "--view", "all", "--out", str(tmp_path))
     viewer = _wait_for_child(process)
     os.kill(process.pid, signum)
     process.communicate(timeout=30)
@@ -90,9 +79,9 @@ def _port_in_use(port: int) -> bool:
         return s.connect_ex(("127.0.0.1", port)) == 0
 
 
-def test_a_terminated_web_viewer_releases_its_ports(recording):
+def test_a_terminated_web_viewer_releases_its_ports(small_rrd):
     page_port, grpc_port = _free_port(), _free_port()
-    process = _psoviz("view", str(recording), "--web", "--port", str(page_port), "--grpc-port", str(grpc_port))
+    process = _psoviz("view", str(small_rrd), "--web", "--port", str(page_port), "--grpc-port", str(grpc_port))
     viewer = _wait_for_child(process)
     deadline = time.monotonic() + 60
     while not _port_in_use(grpc_port):

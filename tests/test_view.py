@@ -10,7 +10,6 @@ import subprocess
 import sys
 import time
 import urllib.request
-from pathlib import Path
 from urllib.parse import parse_qs, urlsplit
 
 import pytest
@@ -18,18 +17,8 @@ from click.testing import CliRunner
 
 from psoviz.cli import main
 
-from helpers import SCENARIOS
 
 pytestmark = pytest.mark.slow  # processes, the viewer or a cluster
-
-
-@pytest.fixture(scope="module")
-def recording(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("view")
-    result = CliRunner().invoke(main, ["run", str(SCENARIOS / "one_obstacle.yaml"), "--particles", "10",
-                                       "--iterations", "5", "--out", str(out), "--no-mcap", "-q"])
-    assert result.exit_code == 0, result.output
-    return out / "one_obstacle.rrd"
 
 
 def _free_port() -> int:
@@ -39,24 +28,24 @@ def _free_port() -> int:
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the display check is for X11/Wayland")
-def test_without_a_display_the_native_viewer_is_refused_with_a_pointer_to_the_web_viewer(recording, monkeypatch):
+def test_without_a_display_the_native_viewer_is_refused_with_a_pointer_to_the_web_viewer(small_rrd, monkeypatch):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    out = CliRunner().invoke(main, ["view", str(recording)])
+    out = CliRunner().invoke(main, ["view", str(small_rrd)])
     assert out.exit_code == 2
     assert "no display" in out.stderr and "psoviz view --web" in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1
 
 
-def test_the_same_port_for_page_and_recording_is_refused(recording):
-    out = CliRunner().invoke(main, ["view", str(recording), "--web", "--port", "9300", "--grpc-port", "9300"])
+def test_the_same_port_for_page_and_recording_is_refused(small_rrd):
+    out = CliRunner().invoke(main, ["view", str(small_rrd), "--web", "--port", "9300", "--grpc-port", "9300"])
     assert out.exit_code == 2 and "must differ" in out.stderr
 
 
-def test_web_serves_the_viewer_page_and_the_recording_at_the_printed_url(recording):
+def test_web_serves_the_viewer_page_and_the_recording_at_the_printed_url(small_rrd):
     page_port, grpc_port = _free_port(), _free_port()
     process = subprocess.Popen(
-        [sys.executable, "-m", "psoviz", "view", str(recording), "--web",
+        [sys.executable, "-m", "psoviz", "view", str(small_rrd), "--web",
          "--port", str(page_port), "--grpc-port", str(grpc_port)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
     )

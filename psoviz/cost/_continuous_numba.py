@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .._numba_support import JIT, fmax, fmin
+from .._numba_support import JIT, fmax, fmin, maximum, minimum
 
 
 _BLOCK = 128  # numpy's PW_BLOCKSIZE
@@ -103,32 +103,17 @@ def _interior(ox, oy, ix, iy, length, x0, y0, x1, y1):
 
 
 @njit(**JIT)
-def _nan_min(a, b):
-    """np.minimum: NaN propagates."""
-    if a != a or b != b:
-        return a + b
-    return a if a <= b else b
-
-
-@njit(**JIT)
-def _nan_max(a, b):
-    if a != a or b != b:
-        return a + b
-    return a if a >= b else b
-
-
-@njit(**JIT)
 def _escape(ox, oy, dx, dy, x0, y0, x1, y1):
     """geometry.escape_depth of one colliding segment and rectangle."""
-    length = _nan_max(math.sqrt(dy * dy + dx * dx), 1e-300)
+    length = maximum(math.sqrt(dy * dy + dx * dx), 1e-300)
     n0, n1 = -dy / length, dx / length
     o0 = (x0 - ox) * n0 + (y0 - oy) * n1
     o1 = (x1 - ox) * n0 + (y0 - oy) * n1
     o2 = (x1 - ox) * n0 + (y1 - oy) * n1
     o3 = (x0 - ox) * n0 + (y1 - oy) * n1
-    low = _nan_min(_nan_min(_nan_min(o0, o1), o2), o3)
-    high = _nan_max(_nan_max(_nan_max(o0, o1), o2), o3)
-    return _nan_max(_nan_min(-low, high), 0.0)
+    low = minimum(minimum(minimum(o0, o1), o2), o3)
+    high = maximum(maximum(maximum(o0, o1), o2), o3)
+    return maximum(minimum(-low, high), 0.0)
 
 
 @njit(**JIT)
@@ -154,10 +139,10 @@ def _outside(ax, ay, bx, by, box):
     length = math.sqrt(dx * dx + dy * dy)
     ex, fx = _slab(ax, dx, box[0], box[2])
     ey, fy = _slab(ay, dy, box[1], box[3])
-    start = _nan_max(_nan_max(ex, ey), 0.0)
-    stop = _nan_min(_nan_min(fx, fy), 1.0)
-    inside = _nan_min(_nan_max(stop - start, 0.0), 1.0)
-    return _nan_max(length * (1.0 - inside), 0.0)
+    start = maximum(maximum(ex, ey), 0.0)
+    stop = minimum(minimum(fx, fy), 1.0)
+    inside = minimum(maximum(stop - start, 0.0), 1.0)
+    return maximum(length * (1.0 - inside), 0.0)
 
 
 @njit(**JIT)

@@ -27,7 +27,7 @@ import zlib
 from pathlib import Path
 from typing import Any, BinaryIO, Iterable, Iterator, NamedTuple
 
-from ...errors import RecordingError
+from ...errors import RecordingError, unreadable
 from ..failures import short_reason
 from . import schema as S
 from .decode import ProtoTypes, psoviz_layout
@@ -273,12 +273,8 @@ def _open_checked(path: Path) -> BinaryIO:
     """Open the file if it looks like a whole MCAP: magic at both ends, a footer whose CRC matches."""
     try:
         file = open(path, "rb")
-    except FileNotFoundError:
-        raise RecordingError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise RecordingError(f"{path}: is a directory, expected an .mcap file") from None
     except OSError as exc:
-        raise RecordingError(f"{path}: cannot read ({exc.strerror or exc})") from None
+        raise RecordingError(unreadable(path, exc, "an .mcap file")) from None
     try:
         size = os.fstat(file.fileno()).st_size
         if file.read(len(_MAGIC)) != _MAGIC:
