@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import platform
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Iterable, Protocol, runtime_checkable
 
 import numpy as np
@@ -17,11 +17,14 @@ import numpy as np
 from . import pso
 from ._version import __version__
 from .cost import SwarmCost, make_cost
-from .errors import PsovizError, RecordingError
+from .errors import InputError, PsovizError, RecordingError
 from .interrupts import HeldInterrupts, signals_deferred
+from .optimizers import describe, resolve
+from .optimizers.base import Optimizer, Problem, iteration_limit
 from .geometry import CONTACT_TOLERANCE, path_clearance, path_collision_length, path_smoothness, polyline_length
 from .reference import Optimum, optimum_for
-from .scenario import PSOSettings, Scenario
+from .scenario import Scenario
+from .text import shown
 
 __all__ = ["StopRun", "Observer", "RunInfo", "Result", "plan", "versions"]
 
@@ -53,6 +56,8 @@ class RunInfo:
     optimum: Optimum
     cost: SwarmCost  # turns particle positions into the paths they stand for
     versions: dict[str, str]
+    # {"name": ..., "settings": {...}}: which optimizer ran (psoviz.optimizers.describe)
+    optimizer: dict[str, Any] = field(default_factory=lambda: {"name": "psoviz", "settings": {}})
 
 
 @dataclass(frozen=True)
@@ -75,6 +80,7 @@ class Result:
     seconds: float  # wall time: reported, never recorded
     final_state: pso.SwarmState
     first_feasible_iteration: int | None  # when the global best first became collision-free
+    optimizer: dict[str, Any] = field(default_factory=lambda: {"name": "psoviz", "settings": {}})
 
     @property
     def interrupted(self) -> bool:
@@ -122,6 +128,7 @@ class Result:
             "smoothness": number(self.smoothness),
             "clearance": number(self.clearance),
             "first_feasible_iteration": self.first_feasible_iteration,
+            "optimizer": {"name": self.optimizer["name"], "settings": dict(self.optimizer["settings"])},
             "path": self.path.tolist(),
             "optimal_path": self.optimum.path.tolist(),
             "seconds": round(self.seconds, 4) if json_safe else self.seconds,
@@ -170,10 +177,13 @@ def plan(
     seed: int | None = None,
     observers: Iterable[Observer | Callable[[pso.SwarmState], Any]] = (),
     optimum: Optimum | None = None,
+    optimizer: str | Optimizer | None = None,
 ) -> Result:
     """Plan a path with PSO; every iteration goes to each observer in order.
 
-    ``seed`` overrides the scenario's ``pso.seed``. Ctrl-C (KeyboardInterrupt)
+    ``seed`` overrides the scenario's ``pso.seed``. ``optimizer``: a name of
+    :func:`psoviz.optimizers.names` (default ``"psoviz"``) or an object implementing
+    :class:`psoviz.optimizers.Optimizer`; every one minimizes the same path cost. Ctrl-C (KeyboardInterrupt)
     ends the run early: observers are closed with the partial result, whose
     ``stop_reason`` is ``"interrupted"``. An observer that raises stops the run
     with :class:`~psoviz.errors.RecordingError`.
@@ -185,8 +195,10 @@ def plan(
     optimum = optimum if optimum is not None else optimum_for(scenario)
     bounds = scenario.free_box()
     rng = np.random.default_rng(settings.seed)
+    driver = resolve(optimizer)
     sinks = [_as_observer(o) for o in observers]
-    info = RunInfo(scenario=scenario, seed=settings.seed, optimum=optimum, cost=cost, versions=versions())
+    info = RunInfo(scenario=scenario, seed=settings.seed, optimum=optimum, cost=cost, versions=versions(),
+                   optimizer=describe(driver))
 
     began = time.perf_counter()
     opened: list[Observer] = []
@@ -197,13 +209,15 @@ def plan(
         seeds = None
         if settings.init == "expert" and optimum.reachable:
             seeds = cost.encode(optimum.path, settings.waypoints)[None]
-        state = pso.initialize(settings, cost, bounds, scenario.start, scenario.goal, rng, seeds)
-        state, reason, first_feasible = _iterate(state, settings, cost, bounds, rng, sinks)
+        problem = Problem(scenario=scenario, cost=cost, bounds=bounds, seed_positions=seeds)
+        state = _checked_state(driver.initialize(problem, rng), None, problem, driver)
+        state, reason, first_feasible = _iterate(state, driver, problem, rng, sinks)
     except BaseException:
         for sink in opened:
             _close_quietly(sink, None)
         raise
     result = _judge(scenario, cost, optimum, state, reason, time.perf_counter() - began, first_feasible)
+    result = replace(result, optimizer=info.optimizer)
     errors: list[str] = []
     # A Ctrl-C or SIGTERM while the files are finished waits until every one is (then raises).
     # A sink that keeps serving until Ctrl-C (a live server) closes after them, interruptible.
@@ -218,9 +232,8 @@ def plan(
 
 def _iterate(
     state: pso.SwarmState,
-    settings: PSOSettings,
-    cost: SwarmCost,
-    bounds: np.ndarray,
+    driver: Optimizer,
+    problem: Problem,
     rng: np.random.Generator,
     sinks: list[Observer],
 ) -> tuple[pso.SwarmState, str, int | None]:
@@ -229,7 +242,7 @@ def _iterate(
     Returns the last state, why the run stopped ("interrupted" for Ctrl-C) and the first
     iteration whose global best was collision-free.
     """
-    limits = pso.SwarmLimits.of(settings, bounds, state.positions.shape)  # once per run
+    stop_reason = getattr(driver, "stop_reason", None) or iteration_limit
     held = HeldInterrupts()  # Ctrl-C waits until every observer has the whole iteration
     first_feasible: int | None = None
     held.install()
@@ -237,7 +250,7 @@ def _iterate(
         while True:
             if first_feasible is None and state.gbest_collision_free:
                 first_feasible = state.iteration
-            reason = pso.stop_reason(state, settings)
+            reason = stop_reason(problem, state)
             if reason is not None:
                 state = pso.mark_stopped(state, reason)
             held.holding = True
@@ -249,11 +262,25 @@ def _iterate(
                 return state, reason, first_feasible
             if stop is not None:  # every sink has this iteration: it is the last
                 return pso.mark_stopped(state, stop.reason), stop.reason, first_feasible
-            state = pso.step(state, settings, cost, bounds, rng, limits)
+            state = _checked_state(driver.step(problem, state, rng), state, problem, driver)
     except KeyboardInterrupt:
         return state, "interrupted", first_feasible
     finally:
         held.uninstall()
+
+
+def _checked_state(state: Any, previous: pso.SwarmState | None, problem: Problem, driver: Optimizer) -> pso.SwarmState:
+    """``state`` if it is the swarm one iteration after ``previous``; else an InputError naming the optimizer."""
+    expected = 0 if previous is None else previous.iteration + 1
+    call = f"optimizer {driver.name!r} {'initialize' if previous is None else 'step'}()"
+    if not isinstance(state, pso.SwarmState):
+        raise InputError(f"{call}: expected a psoviz.SwarmState, got {shown(state)}")
+    if state.iteration != expected:
+        raise InputError(f"{call}: expected iteration {expected}, got {state.iteration}")
+    if state.positions.shape != problem.shape or state.velocities.shape != problem.shape:
+        raise InputError(f"{call}: expected positions and velocities of shape {problem.shape}, "
+                         f"got {state.positions.shape} and {state.velocities.shape}")
+    return state
 
 
 def _write_all(sinks: list[Observer], state: pso.SwarmState) -> StopRun | None:

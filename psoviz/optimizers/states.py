@@ -1,0 +1,79 @@
+"""Swarm states for optimizers that are not psoviz's: from positions and velocities to a SwarmState.
+
+A :class:`~psoviz.pso.SwarmState` carries psoviz's GCPSO and sub-swarm fields. An optimizer
+without them gets honest values: ``rho`` NaN (there is no search radius), ``subswarm`` all 0
+(one swarm), ``inertia`` its own (NaN when it has none). ``successes``, ``failures`` and
+``stall`` keep their meaning for any optimizer: consecutive iterations in which the global
+best improved or did not, and iterations since it improved by more than ``epsilon``.
+The personal bests follow eq. (1) (a particle keeps a new position only when it is strictly
+better), the global best is the best personal best (the first particle on a tie).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..cost.base import CostTerms
+from ..events import Event, EventKind
+from ..pso import SwarmState
+from .base import Problem
+
+__all__ = ["first_state", "next_state"]
+
+
+def first_state(
+    problem: Problem, positions: np.ndarray, velocities: np.ndarray, inertia: float = float("nan"),
+    terms: CostTerms | None = None,
+) -> SwarmState:
+    """Iteration 0: ``positions`` and ``velocities`` ``(n, K, 2)``, evaluated unless ``terms`` are given."""
+    positions, velocities = _checked(problem, positions, velocities)
+    terms = terms if terms is not None else problem.cost(positions)
+    costs = terms.total
+    gbest = int(np.argmin(costs))
+    return SwarmState(
+        iteration=0, positions=positions, velocities=velocities, costs=costs, terms=terms,
+        pbest_positions=positions.copy(), pbest_costs=costs.copy(), pbest_lengths=terms.length.copy(),
+        pbest_collision_free=terms.collision_free.copy(), gbest_index=gbest,
+        inertia=float(inertia), rho=float("nan"), successes=0, failures=0, stall=0,
+        events=(Event(EventKind.INITIAL, f"initial gbest: particle {gbest}, cost {costs[gbest]:.6g}"),),
+        subswarm=np.zeros(len(costs), dtype=np.int64),
+    )
+
+
+def next_state(
+    problem: Problem, previous: SwarmState, positions: np.ndarray, velocities: np.ndarray,
+    inertia: float = float("nan"), terms: CostTerms | None = None,
+) -> SwarmState:
+    """The state after ``previous``: the swarm moved to ``positions`` with ``velocities``, evaluated."""
+    positions, velocities = _checked(problem, positions, velocities)
+    terms = terms if terms is not None else problem.cost(positions)
+    costs = terms.total
+    improved = costs < previous.pbest_costs  # eq. (1)
+    pbest_costs = np.where(improved, costs, previous.pbest_costs)
+    leader = int(np.argmin(pbest_costs))
+    old, new = previous.gbest_cost, float(pbest_costs[leader])
+    events: tuple[Event, ...] = ()
+    if new < old:
+        successes, failures = previous.successes + 1, 0
+        events = (Event(EventKind.IMPROVED, f"gbest improved: particle {leader} leads, cost {old:.6g} -> {new:.6g}"),)
+    else:
+        successes, failures = 0, previous.failures + 1
+    stall = 0 if old - new > problem.settings.epsilon else previous.stall + 1
+    return SwarmState(
+        iteration=previous.iteration + 1, positions=positions, velocities=velocities, costs=costs, terms=terms,
+        pbest_positions=np.where(improved[:, None, None], positions, previous.pbest_positions),
+        pbest_costs=pbest_costs,
+        pbest_lengths=np.where(improved, terms.length, previous.pbest_lengths),
+        pbest_collision_free=np.where(improved, terms.collision_free, previous.pbest_collision_free),
+        gbest_index=leader, inertia=float(inertia), rho=float("nan"),
+        successes=successes, failures=failures, stall=stall, events=events, subswarm=previous.subswarm,
+    )
+
+
+def _checked(problem: Problem, positions: np.ndarray, velocities: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Both as float arrays of the problem's shape; an optimizer's mistake is said, not recorded."""
+    positions = np.array(positions, dtype=float).reshape(problem.shape)
+    velocities = np.array(velocities, dtype=float).reshape(problem.shape)
+    if not np.isfinite(positions).all():
+        raise ValueError("the optimizer moved particles to non-finite positions")
+    return positions, velocities

@@ -1,0 +1,142 @@
+"""Optimizers inside psoviz: the interface, the registry, the built-in ones and a user's own."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+import psoviz
+from psoviz import optimizers
+from psoviz.errors import InputError
+from psoviz.optimizers import Problem, first_state, next_state
+
+from helpers import small_scenario
+
+BUILT_IN = ("psoviz", "paper", "pyswarms-global", "pyswarms-local")
+
+
+class RandomSearch:
+    """A user's optimizer, written here: each particle jumps to a random point near its personal best."""
+
+    name = "random-search"
+
+    def __init__(self, radius: float = 0.5):
+        self.radius = radius
+
+    def settings(self) -> dict[str, Any]:
+        return {"radius": self.radius}
+
+    def initialize(self, problem: Problem, rng: np.random.Generator) -> psoviz.SwarmState:
+        low, high = problem.bounds[:2], problem.bounds[2:]
+        positions = rng.uniform(low, high, size=problem.shape)
+        return first_state(problem, positions, np.zeros(problem.shape))
+
+    def step(self, problem: Problem, state: psoviz.SwarmState, rng: np.random.Generator) -> psoviz.SwarmState:
+        jump = rng.uniform(-self.radius, self.radius, size=problem.shape)
+        positions = np.clip(state.pbest_positions + jump, problem.bounds[:2], problem.bounds[2:])
+        return next_state(problem, state, positions, positions - state.positions)
+
+
+def test_every_built_in_optimizer_is_registered_and_psoviz_is_the_default() -> None:
+    assert optimizers.names()[:4] == BUILT_IN and optimizers.DEFAULT == "psoviz"
+    assert psoviz.plan(small_scenario(6, 3)).optimizer == {"name": "psoviz", "settings": {}}
+
+
+@pytest.mark.parametrize("name", BUILT_IN)
+def test_each_optimizer_is_a_function_of_the_seed(name: str) -> None:
+    scenario = small_scenario(12, 15)
+    a, b = (psoviz.plan(scenario, seed=3, optimizer=name) for _ in range(2))
+    c = psoviz.plan(scenario, seed=4, optimizer=name)
+    assert np.array_equal(a.final_state.positions, b.final_state.positions) and a.cost == b.cost
+    assert not np.array_equal(a.final_state.positions, c.final_state.positions)
+    assert a.optimizer["name"] == name and a.iterations == 15
+
+
+def test_the_default_optimizer_is_psoviz_s_planner_draw_for_draw() -> None:
+    scenario = small_scenario(10, 12)
+    default, named = psoviz.plan(scenario, seed=5), psoviz.plan(scenario, seed=5, optimizer="psoviz")
+    by_object = psoviz.plan(scenario, seed=5, optimizer=optimizers.PsovizPSO())
+    for other in (named, by_object):
+        assert np.array_equal(default.final_state.pbest_positions, other.final_state.pbest_positions)
+
+
+def test_paper_is_one_gbest_swarm_with_gcpso_from_the_first_iteration() -> None:
+    scenario = small_scenario(20, 30, subswarms=5)
+    states: list[psoviz.SwarmState] = []
+    result = psoviz.plan(scenario, seed=1, optimizer="paper", observers=[states.append])
+    assert result.optimizer == {"name": "paper", "settings": {"subswarms": 1, "gcpso": True}}
+    assert all(not s.subswarm.any() for s in states)
+    assert not any("merge" in e for s in states for e in s.events)
+    assert len({s.rho for s in states}) > 1  # GCPSO's radius adapts
+    psoviz_states: list[psoviz.SwarmState] = []
+    psoviz.plan(scenario, seed=1, observers=[psoviz_states.append])
+    assert psoviz_states[0].subswarm.max() == 4  # the default starts with islands
+
+
+@pytest.mark.parametrize("name", ("pyswarms-global", "pyswarms-local"))
+def test_pyswarms_leaves_the_callers_global_numpy_random_state_as_it_was(name: str) -> None:
+    np.random.seed(1234)
+    expected = np.random.random(3)
+    np.random.seed(1234)
+    psoviz.plan(small_scenario(8, 5), seed=0, optimizer=name)
+    assert np.array_equal(np.random.random(3), expected)
+
+
+@pytest.mark.parametrize("name", ("pyswarms-global", "pyswarms-local"))
+def test_pyswarms_states_have_no_gcpso_radius_and_one_swarm(name: str) -> None:
+    states: list[psoviz.SwarmState] = []
+    psoviz.plan(small_scenario(8, 6), seed=0, optimizer=name, observers=[states.append])
+    assert len(states) == 7 and all(np.isnan(s.rho) and not s.subswarm.any() for s in states)
+    assert all(s.inertia == 0.729 for s in states)
+    costs = [s.gbest_cost for s in states]
+    assert costs == sorted(costs, reverse=True)  # a global best never gets worse
+
+
+def test_pyswarms_local_follows_neighbourhood_bests_not_the_global_one() -> None:
+    scenario = small_scenario(30, 20)
+    local = psoviz.plan(scenario, seed=2, optimizer="pyswarms-local")
+    star = psoviz.plan(scenario, seed=2, optimizer="pyswarms-global")
+    # The same initial swarm (same draws), then different social terms.
+    assert not np.array_equal(local.final_state.positions, star.final_state.positions)
+    assert local.optimizer["settings"]["topology"] == "Ring" and star.optimizer["settings"]["topology"] == "Star"
+
+
+def test_a_user_optimizer_object_is_planned_and_named_like_the_built_in_ones() -> None:
+    result = psoviz.plan(small_scenario(10, 8), seed=0, optimizer=RandomSearch(radius=0.3))
+    assert result.optimizer == {"name": "random-search", "settings": {"radius": 0.3}}
+    assert result.iterations == 8 and result.to_dict()["optimizer"]["name"] == "random-search"
+
+
+def test_a_registered_factory_is_planned_by_name() -> None:
+    optimizers.register("test-random-search", RandomSearch)
+    assert "test-random-search" in optimizers.names()
+    assert psoviz.plan(small_scenario(6, 4), optimizer="test-random-search").optimizer["name"] == "random-search"
+
+
+@pytest.mark.parametrize("bad, message", [
+    ("nelder-mead", "optimizer: expected one of psoviz, paper, pyswarms-global, pyswarms-local"),
+    (object(), "optimizer: expected an optimizer (name, settings(), initialize(), step())"),
+    (42, "optimizer: expected an optimizer"),
+])
+def test_an_unknown_name_or_an_object_that_is_no_optimizer_is_refused_in_one_line(bad: Any, message: str) -> None:
+    with pytest.raises(InputError) as refused:
+        psoviz.plan(small_scenario(4, 2), optimizer=bad)
+    assert message in str(refused.value) and "\n" not in str(refused.value)
+
+
+def test_an_optimizer_that_returns_something_else_than_a_swarm_state_is_named() -> None:
+    class Broken(RandomSearch):
+        name = "broken"
+
+        def step(self, problem: Problem, state: psoviz.SwarmState, rng: np.random.Generator) -> Any:
+            return [1, 2, 3]
+
+    with pytest.raises(InputError, match=r"optimizer 'broken' step\(\): expected a psoviz.SwarmState, got \[1, 2, 3\]"):
+        psoviz.plan(small_scenario(4, 2), optimizer=Broken())
+
+
+def test_built_in_names_cannot_be_taken() -> None:
+    with pytest.raises(InputError, match="'paper' is built in"):
+        optimizers.register("paper", RandomSearch)
