@@ -26,6 +26,7 @@ _EXPORTS = {
     "Observer": "planner", "Result": "planner", "RunInfo": "planner", "StopRun": "planner", "plan": "planner",
     "SwarmState": "pso",
     "RecordingOptions": "run", "RunOutcome": "run", "run_scenario": "run",
+    "resume": "resumption",
     "Optimum": "reference", "grid_optimum": "reference", "optimum_for": "reference",
     "visibility_optimum": "reference",
     "Obstacle": "scenario", "PSOSettings": "scenario", "Scenario": "scenario",
@@ -56,6 +57,7 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerl
     from .planner import Observer, Result, RunInfo, StopRun, plan
     from .pso import SwarmState
     from .reference import Optimum, grid_optimum, optimum_for, visibility_optimum
+    from .resumption import resume
     from .run import RecordingOptions, RunOutcome, run_scenario
     from .scenario import Obstacle, PSOSettings, Scenario
     from .scenario_yaml import load_scenario, parse_scenario

@@ -53,6 +53,9 @@ class RunInfo:
     optimum: Optimum
     cost: SwarmCost  # turns particle positions into the paths they stand for
     versions: dict[str, str]
+    # numpy's ``bit_generator.state`` of the run's generator now: called in ``write``, the state
+    # after that snapshot, what a recorder keeps to resume the run from it (psoviz.resume).
+    generator_state: Callable[[], dict[str, Any]] | None = None
 
 
 @dataclass(frozen=True)
@@ -170,10 +173,14 @@ def plan(
     seed: int | None = None,
     observers: Iterable[Observer | Callable[[pso.SwarmState], Any]] = (),
     optimum: Optimum | None = None,
+    resume_from: Iterable[tuple[pso.SwarmState, dict[str, Any]]] | None = None,
 ) -> Result:
     """Plan a path with PSO; every iteration goes to each observer in order.
 
-    ``seed`` overrides the scenario's ``pso.seed``. Ctrl-C (KeyboardInterrupt)
+    ``seed`` overrides the scenario's ``pso.seed``. ``resume_from``: a recorded run's states
+    0..N, each with numpy's ``bit_generator.state`` after it (:func:`psoviz.resume` reads them
+    from an MCAP file): they go to the observers as they are, then PSO continues from the last
+    with ``scenario``'s settings and that generator state, instead of a new initial swarm. Ctrl-C (KeyboardInterrupt)
     ends the run early: observers are closed with the partial result, whose
     ``stop_reason`` is ``"interrupted"``. An observer that raises stops the run
     with :class:`~psoviz.errors.RecordingError`.
@@ -186,7 +193,8 @@ def plan(
     bounds = scenario.free_box()
     rng = np.random.default_rng(settings.seed)
     sinks = [_as_observer(o) for o in observers]
-    info = RunInfo(scenario=scenario, seed=settings.seed, optimum=optimum, cost=cost, versions=versions())
+    info = RunInfo(scenario=scenario, seed=settings.seed, optimum=optimum, cost=cost, versions=versions(),
+                   generator_state=lambda: rng.bit_generator.state)
 
     began = time.perf_counter()
     opened: list[Observer] = []
@@ -194,11 +202,14 @@ def plan(
         for sink in sinks:
             _call(sink, "open", info)
             opened.append(sink)
-        seeds = None
-        if settings.init == "expert" and optimum.reachable:
-            seeds = cost.encode(optimum.path, settings.waypoints)[None]
-        state = pso.initialize(settings, cost, bounds, scenario.start, scenario.goal, rng, seeds)
-        state, reason, first_feasible = _iterate(state, settings, cost, bounds, rng, sinks)
+        if resume_from is None:
+            seeds = None
+            if settings.init == "expert" and optimum.reachable:
+                seeds = cost.encode(optimum.path, settings.waypoints)[None]
+            start = [(pso.initialize(settings, cost, bounds, scenario.start, scenario.goal, rng, seeds), None)]
+        else:
+            start = resume_from
+        state, reason, first_feasible = _iterate(start, settings, cost, bounds, rng, sinks)
     except BaseException:
         for sink in opened:
             _close_quietly(sink, None)
@@ -217,27 +228,34 @@ def plan(
 
 
 def _iterate(
-    state: pso.SwarmState,
+    start: Iterable[tuple[pso.SwarmState, dict[str, Any] | None]],
     settings: PSOSettings,
     cost: SwarmCost,
     bounds: np.ndarray,
     rng: np.random.Generator,
     sinks: list[Observer],
 ) -> tuple[pso.SwarmState, str, int | None]:
-    """Step from the initial state until a stop criterion or Ctrl-C, handing every state to the sinks.
+    """Step from the last of the ``start`` states until a stop criterion or Ctrl-C, handing every state to the sinks.
 
+    ``start``: the initial state, or a resumed run's states 0..N; each with the generator's state
+    after it (None: as ``rng`` is). Only the last is checked for a stop: the others went on.
     Returns the last state, why the run stopped ("interrupted" for Ctrl-C) and the first
     iteration whose global best was collision-free.
     """
+    upcoming = iter(start)
+    state, generator_state = next(upcoming)
     limits = pso.SwarmLimits.of(settings, bounds, state.positions.shape)  # once per run
     held = HeldInterrupts()  # Ctrl-C waits until every observer has the whole iteration
     first_feasible: int | None = None
     held.install()
     try:
         while True:
+            if generator_state is not None:
+                rng.bit_generator.state = generator_state
             if first_feasible is None and state.gbest_collision_free:
                 first_feasible = state.iteration
-            reason = pso.stop_reason(state, settings)
+            following = next(upcoming, None)
+            reason = pso.stop_reason(state, settings) if following is None else None
             if reason is not None:
                 state = pso.mark_stopped(state, reason)
             held.holding = True
@@ -249,7 +267,7 @@ def _iterate(
                 return state, reason, first_feasible
             if stop is not None:  # every sink has this iteration: it is the last
                 return pso.mark_stopped(state, stop.reason), stop.reason, first_feasible
-            state = pso.step(state, settings, cost, bounds, rng, limits)
+            state, generator_state = following or (pso.step(state, settings, cost, bounds, rng, limits), None)
     except KeyboardInterrupt:
         return state, "interrupted", first_feasible
     finally:

@@ -33,6 +33,7 @@ def standard_records(path: Path, topics: Iterable[str] | None = None) -> Iterato
 
 # FieldDescriptor.TYPE_FIXED64, TYPE_FIXED32, TYPE_SFIXED32, TYPE_SFIXED64 -> what psoviz's decoder gives
 _FIXED_INTEGERS = {6: "<u8", 7: "<u4", 15: "<i4", 16: "<i8"}
+_VARINT_ARRAYS = {8: bool, 13: np.int64}  # FieldDescriptor.TYPE_BOOL, TYPE_UINT32
 
 
 def _is_repeated(field: Any) -> bool:
@@ -51,6 +52,8 @@ def _message_dict(message: Any) -> dict[str, Any]:
                 out[field.name] = np.array(value, dtype=np.float64 if field.type == field.TYPE_DOUBLE else np.float32)
             elif field.type in _FIXED_INTEGERS:  # packed fixed-width integers (e.g. LinePrimitive.indices)
                 out[field.name] = np.array(value, dtype=_FIXED_INTEGERS[field.type])
+            elif field.type in _VARINT_ARRAYS:  # packed bools and uint32s (e.g. State.subswarm): arrays
+                out[field.name] = np.array(value, dtype=_VARINT_ARRAYS[field.type])
             elif field.type == field.TYPE_ENUM:
                 out[field.name] = [field.enum_type.values_by_number[v].name for v in value]
             else:

@@ -74,13 +74,15 @@ def build_recorders(
     spawn: bool = False,
     connect: str | None = None,
     record_every: int = 1,
+    mcap_metadata: dict[str, dict[str, str]] | None = None,
 ) -> list[Any]:
     """The sinks for one run: ``<out_dir>/<stem>.rrd`` and ``.mcap`` as asked.
 
     ``stem`` is :func:`~psoviz.outputs.file_stem` of the scenario ``name``: the files stay in
     ``out_dir`` whatever the name holds. Every path is checked before the run starts. The
     files are renamed into place together at the end, or all removed if one fails
-    (:class:`~.lifecycle.CommitGroup`).
+    (:class:`~.lifecycle.CommitGroup`). ``mcap_metadata``: more Metadata records for the .mcap
+    (e.g. ``psoviz.resume``).
     """
     stem = file_stem(name)
     rrd_path = out_dir / f"{stem}.rrd" if rrd else None
@@ -105,5 +107,5 @@ def build_recorders(
     if mcap:
         from .mcap.recorder import McapRecorder
 
-        sinks.append(McapRecorder(mcap_path, record_every=record_every, group=group))
+        sinks.append(McapRecorder(mcap_path, record_every=record_every, group=group, metadata=mcap_metadata))
     return sinks

@@ -51,6 +51,7 @@ _DOUBLE, _FLOAT, _INT64, _UINT64, _INT32, _FIXED64, _FIXED32, _BOOL, _STRING = 1
 _GROUP, _MESSAGE, _BYTES, _UINT32, _ENUM, _SFIXED32, _SFIXED64, _SINT32, _SINT64 = 10, 11, 12, 13, 14, 15, 16, 17, 18
 _VARINT_TYPES = {_INT64, _UINT64, _INT32, _BOOL, _UINT32, _ENUM, _SINT32, _SINT64}
 _FIXED = {_DOUBLE: "<f8", _FLOAT: "<f4", _FIXED64: "<u8", _FIXED32: "<u4", _SFIXED32: "<i4", _SFIXED64: "<i8"}
+_VARINT_ARRAYS = {_BOOL: np.dtype(bool), _UINT32: np.dtype(np.int64)}  # packed, they decode to arrays
 _STRUCT = {_DOUBLE: "<d", _FLOAT: "<f", _FIXED64: "<Q", _FIXED32: "<I", _SFIXED32: "<i", _SFIXED64: "<q"}
 
 
@@ -155,7 +156,9 @@ class ProtoTypes:
 
     def _default(self, f: _Field) -> Any:
         if f.repeated:
-            return np.zeros(0, dtype=_FIXED[f.type]) if f.type in _FIXED else []  # arrays, as when packed
+            if f.type in _FIXED or f.type in _VARINT_ARRAYS:  # arrays, as when packed
+                return np.zeros(0, dtype=_FIXED.get(f.type) or _VARINT_ARRAYS[f.type])
+            return []
         if f.type == _MESSAGE:
             return None
         if f.type == _STRING:
@@ -200,12 +203,18 @@ class ProtoTypes:
             if (stop - start) % dtype.itemsize:
                 raise ValueError(f"packed field {f.name} is not a whole number of values")
             return np.frombuffer(data, dtype=dtype, count=(stop - start) // dtype.itemsize, offset=start)
+        raw = np.frombuffer(data, dtype=np.uint8, count=stop - start, offset=start)
+        dtype = _VARINT_ARRAYS.get(f.type)
+        if dtype is not None and not (raw & 0x80).any():
+            # Every value fits one byte (bools, small indices such as /psoviz/state's sub-swarms): the
+            # bytes are the values, read in one numpy pass rather than a Python loop over varints.
+            return raw.astype(dtype)
         values = []
         pos = start
         while pos < stop:
             value, pos = _varint(data, pos)
             values.append(self._varint_value(f, value))
-        return values
+        return values if dtype is None else np.array(values, dtype=dtype)
 
 
 def _varint(data: bytes, pos: int) -> tuple[int, int]:

@@ -34,7 +34,7 @@ from __future__ import annotations
 import contextlib
 import os
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, BinaryIO
+from typing import TYPE_CHECKING, Any, BinaryIO, Mapping
 
 import numpy as np
 
@@ -45,6 +45,7 @@ from ...outputs import PartialFile
 from ..lifecycle import CommitGroup, RecordedIterations, write_failure
 from . import schema as S
 from .encode import Encoders
+from .state import state_message
 
 if TYPE_CHECKING:  # pragma: no cover
     from ...planner import Result, RunInfo
@@ -69,12 +70,15 @@ class McapRecorder:
     ``/psoviz/swarm/points``) to every Nth iteration; the first and the last
     iteration are always written. The small per-iteration topics (global best,
     metrics, events) are written for every iteration. ``group`` renames this file together with
-    the run's other recordings (:class:`~psoviz.formats.lifecycle.CommitGroup`).
+    the run's other recordings (:class:`~psoviz.formats.lifecycle.CommitGroup`). ``metadata``: more
+    Metadata records (name -> string values) written at close after ``psoviz.run``.
+    Each recorded iteration carries ``/psoviz/state`` (:mod:`~psoviz.formats.mcap.state`), with the
+    generator's state from ``RunInfo.generator_state`` (empty when the run gives none).
     """
 
     def __init__(
         self, path: str | os.PathLike[str], *, record_every: int = 1, compression: str = DEFAULT_COMPRESSION,
-        group: CommitGroup | None = None,
+        group: CommitGroup | None = None, metadata: Mapping[str, Mapping[str, str]] | None = None,
     ):
         self._iterations = RecordedIterations(record_every)
         if compression not in COMPRESSIONS:
@@ -95,6 +99,9 @@ class McapRecorder:
         self._pbest_costs: Any = None  # the personal bests' costs when their scene was last written
         self._interrupts = HeldInterrupts()
         self._group = group if group is not None else CommitGroup()
+        self._metadata = {name: dict(values) for name, values in (metadata or {}).items()}
+        self._generator_state: Any = None  # RunInfo.generator_state: the generator's state now
+        self._generator: Any = None  # its state after the iteration last written
 
     # --- the observer protocol ---------------------------------------------------
 
@@ -113,6 +120,7 @@ class McapRecorder:
             raise RecordingError(f"cannot write recording {self.path}: {_reason(exc)}") from None
         self._enc = enc
         self._cost = run.cost
+        self._generator_state = getattr(run, "generator_state", None)
         self._extent = max(run.scenario.width, run.scenario.height)
         self._thickness = self._extent * 0.006
         try:
@@ -151,6 +159,9 @@ class McapRecorder:
             raise
 
     def write(self, state: SwarmState) -> None:
+        # Every iteration, not only recorded ones: any may turn out the last (an interruption), whose
+        # state is written at close, when the generator may already be partway through the next step.
+        self._generator = self._generator_state() if self._generator_state is not None else None
         self._write(state, whole=self._iterations.is_whole(state))
 
     def _write(self, state: SwarmState, whole: bool) -> None:
@@ -162,6 +173,7 @@ class McapRecorder:
         messages = []
         if whole:
             messages.append((S.TOPIC_SWARM, enc.swarm_parts(state)))
+            messages.append((S.TOPIC_STATE, state_message(enc.ps["State"], state, self._generator)))
             messages.append((S.TOPIC_POINTS, enc.points_parts(state)))
             messages.extend(self._scenes(state))
         leader = (state.gbest_index, state.gbest_cost)
@@ -224,15 +236,20 @@ class McapRecorder:
         i = final.iteration
         small, swarm = self._iterations.owed(final)
         if small:
+            self._generator = self._generator_state() if self._generator_state is not None else None
             self._write(final, whole=True)
         elif swarm:
             self._iterations.saw_whole(i)
-            self._commit(i, [(S.TOPIC_SWARM, enc.swarm_parts(final)), (S.TOPIC_POINTS, enc.points_parts(final)),
+            self._commit(i, [(S.TOPIC_SWARM, enc.swarm_parts(final)),
+                             (S.TOPIC_STATE, state_message(enc.ps["State"], final, self._generator)),
+                             (S.TOPIC_POINTS, enc.points_parts(final)),
                              *self._scenes(final)])
         closing = closing_event(result)
         self._add(S.TOPIC_SUMMARY, i, enc.summary(result, self._iterations.whole))
         self._add(S.TOPIC_EVENTS, i, enc.log(i, closing))
         writer.add_metadata(S.MCAP_RUN_METADATA, _run_metadata(result, self._iterations.whole))
+        for name, values in self._metadata.items():  # e.g. psoviz.resume: where a resumed run came from
+            writer.add_metadata(name, dict(sorted(values.items())))
         writer.finish()
         self._file.flush()
         self._file.close()

@@ -12,9 +12,12 @@ MCAP_LIBRARY = "psoviz"  # Header.library: pinned, no package versions, so bytes
 MCAP_FORMAT_VERSION = 1  # bump when a topic or a field changes meaning
 MCAP_NS_PER_ITERATION = 1_000_000_000  # log/publish time of iteration i is i seconds after t=0
 MCAP_RUN_METADATA = "psoviz.run"  # Metadata record written at close: complete, stop_reason, ...
+MCAP_RESUME_METADATA = "psoviz.resume"  # Metadata record of a resumed run: parent, iteration, changes
 
 TOPIC_RUN = "/psoviz/run"  # psoviz.Run, once at t=0: scenario, seed, versions, optimum
 TOPIC_SWARM = "/psoviz/swarm"  # psoviz.Swarm, every recorded iteration: the whole swarm, exact
+# psoviz.State, every recorded iteration: with /psoviz/swarm and /psoviz/gbest, all a run needs to go on
+TOPIC_STATE = "/psoviz/state"
 TOPIC_GBEST = "/psoviz/gbest"  # psoviz.GlobalBest, every iteration
 TOPIC_METRICS = "/psoviz/metrics"  # psoviz.Metrics, every iteration
 TOPIC_SUMMARY = "/psoviz/summary"  # psoviz.Summary, once at close (also when interrupted)
@@ -74,6 +77,18 @@ PROTO_MESSAGES: dict[str, tuple[tuple[str, int, str], ...]] = {
         ("pbest_costs", 9, "repeated double"),  # (n,)
         ("pbest_lengths", 10, "repeated double"),  # (n,)
     ),
+    # The rest of the optimizer's state (psoviz.pso.SwarmState) beside Swarm and GlobalBest of the same
+    # iteration, and the random generator's state after it: what `psoviz resume` continues from.
+    "State": (
+        ("iteration", 1, "uint32"),
+        ("generator", 2, "string"),  # numpy's bit_generator.state after this iteration, as sorted JSON
+        ("collision_free", 3, "repeated bool"),  # (n,) the cost's verdict on the current positions
+        ("pbest_collision_free", 4, "repeated bool"),  # (n,) its verdict on each personal best
+        ("subswarm", 5, "repeated uint32"),  # (n,) the island of each particle, all 0 once merged
+        ("events", 6, "repeated StateEvent"),  # this iteration's events, with their kinds
+        ("stop_reason", 7, "string"),  # set on the run's last state ("" otherwise)
+    ),
+    "StateEvent": (("kind", 1, "string"), ("text", 2, "string")),  # psoviz.events.EventKind name, text
     "GlobalBest": (
         ("iteration", 1, "uint32"),
         ("index", 2, "uint32"),  # tau: the particle whose personal best is the global best
@@ -123,6 +138,7 @@ PROTO_MESSAGES: dict[str, tuple[tuple[str, int, str], ...]] = {
 MCAP_TOPICS: dict[str, str] = {
     TOPIC_RUN: "psoviz.Run",
     TOPIC_SWARM: "psoviz.Swarm",
+    TOPIC_STATE: "psoviz.State",
     TOPIC_GBEST: "psoviz.GlobalBest",
     TOPIC_METRICS: "psoviz.Metrics",
     TOPIC_SUMMARY: "psoviz.Summary",
