@@ -215,6 +215,36 @@ def _report_run(outcome: Any, as_json: bool, quiet: bool) -> None:
 
 
 @main.command()
+@click.argument("recording", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--at", "at", type=click.IntRange(min=0), required=True, help="The iteration to resume from.")
+@click.option("--set", "sets", multiple=True, metavar="pso.KEY=VALUE",
+              help="Change a PSO setting from that iteration on (a fork), e.g. pso.c2=2.0; repeatable.")
+@click.option("--iterations", type=click.IntRange(min=1), help="Shortcut for --set pso.iterations=M.")
+@click.option("--out", "out_dir", type=click.Path(path_type=Path), callback=_directory,
+              help="Directory for the new recordings [default: the recording's own].")
+@click.option("--no-rrd", is_flag=True, help="Do not write the Rerun recording.")
+@click.option("--no-mcap", is_flag=True, help="Do not write the MCAP log.")
+@click.option("--json", "as_json", is_flag=True, help="Print the result as one JSON object.")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bar and no summary.")
+def resume(recording: Path, at: int, sets: tuple[str, ...], iterations: int | None, out_dir: Path | None,
+           no_rrd: bool, no_mcap: bool, as_json: bool, quiet: bool) -> None:
+    """Continue the run recorded in a .mcap RECORDING from iteration --at, bit for bit, or fork it with --set."""
+    from .interrupts import sigterm_as_interrupt
+    from .resumption import parse_sets, resume_run
+
+    changes = parse_sets(sets, recording.name)
+    if iterations is not None:
+        changes["iterations"] = iterations
+    progress = [_Progress()] if not quiet and not as_json and sys.stderr.isatty() else []
+    with sigterm_as_interrupt():
+        outcome = resume_run(recording, at, changes=changes, out_dir=out_dir, rrd=not no_rrd, mcap=not no_mcap,
+                             observers=progress)
+    for note in outcome.notes:
+        click.echo(f"psoviz: note: {printable(note)}", err=True)
+    _report_run(outcome, as_json, quiet)
+
+
+@main.command()
 @click.argument("scenarios", nargs=-1, required=True, type=scenario_file)
 def validate(scenarios: tuple[Path, ...]) -> None:
     """Check scenario files without running them (every file is checked; exit 2 if any is bad)."""

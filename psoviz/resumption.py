@@ -35,6 +35,7 @@ from .planner import Observer, Result, plan, versions
 from .run import RunOutcome
 from .scenario import Obstacle, PSOSettings, Scenario
 from .scenario_yaml import apply_overrides
+from .text import shown
 
 __all__ = ["FIXED_SETTINGS", "MID_RUN_SETTINGS", "Parent", "fork_stem", "parse_sets", "resume", "resume_run"]
 
@@ -75,6 +76,9 @@ class Parent:
         from .formats.mcap.reader import open_mcap
 
         path = Path(path)
+        if path.suffix.lower() != ".mcap":
+            raise InputError(f"{path}: psoviz resume reads a run's .mcap recording (the .rrd holds float32 "
+                             f"views, not the exact state)")
         with open_mcap(path) as recording:
             run = recording.run()
             if S.TOPIC_STATE not in recording.channels:
@@ -132,14 +136,12 @@ def _scenario(data: Mapping[str, Any], source: str) -> Scenario:
 def parse_sets(assignments: Sequence[str], source: str) -> dict[str, Any]:
     """``pso.KEY=VALUE`` assignments as PSO changes (``{"c2": 2.0}``); anything but ``pso.*`` is refused."""
     data = apply_overrides({}, assignments, source)  # KEY=VALUE and YAML values checked as `run --set` does
-    others = sorted(set(data) - {"pso"})
-    if others:
-        raise InputError(f"{source}: --set {others[0]}...: resume changes PSO settings only (pso.KEY=VALUE); "
-                         f"the world, start, goal and robot made the recorded costs")
-    pso_changes = data.get("pso", {})
-    if not isinstance(pso_changes, dict):
-        raise InputError(f"{source}: --set pso=...: expected pso.KEY=VALUE")
-    return pso_changes
+    for assignment in assignments:
+        key = assignment.partition("=")[0].strip()
+        if not key.startswith("pso.") or "[" in key or key.count(".") != 1:
+            raise InputError(f"{source}: --set {shown(key)}: resume changes PSO settings only (pso.KEY=VALUE); "
+                             f"the world, start, goal and robot made the recorded costs")
+    return dict(data.get("pso", {}))
 
 
 def fork_stem(stem: str, at: int, changed: Mapping[str, Any]) -> str:

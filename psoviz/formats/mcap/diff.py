@@ -16,10 +16,12 @@ and not decoded; the others are decoded by :mod:`psoviz.formats.mcap.decode`
 (the wire format, with the schema embedded in each file) and compared by
 :class:`psoviz.formats.compare.RecordComparer`.
 
-Compared: ``/psoviz/swarm``, ``/psoviz/gbest``, ``/psoviz/metrics``,
+Compared: ``/psoviz/swarm``, ``/psoviz/state``, ``/psoviz/gbest``, ``/psoviz/metrics``,
 ``/psoviz/events`` and ``/psoviz/summary``, every field. The Foxglove channels
 (point clouds, scenes) are float32 views of the same data: only their message
-counts are compared. ``/psoviz/run`` is the metadata.
+counts are compared. ``/psoviz/run`` is the metadata. Metadata records are not
+compared; a resumed run's ``psoviz.resume`` record (its parent, iteration and
+changes) is said in a note, so a resumed file equals the run it continues.
 
 ``benchmarks/bench_diff.py``: two 1000 particles x 1000 iterations files
 (0.5 GB each) diff in about 1.4 s when identical and 3.2 s when almost every
@@ -57,6 +59,7 @@ class _McapSide:
             self.run = self.recording.run()
             self.counts = self.recording.message_counts()
             self.final = self.recording.final_summary() or {}
+            self.lineage = self.recording.metadata(S.MCAP_RESUME_METADATA)
         except BaseException:
             self.close()
             raise
@@ -93,7 +96,7 @@ def diff_mcap(a: Path, b: Path, *, rtol: float = DEFAULT_RTOL, atol: float = DEF
             comparer = RecordComparer(report)
             # The psoviz channels carry every number exactly; the Foxglove ones (point clouds,
             # scenes) are float32 views of the same data, checked by their message counts only.
-            behaviour = [S.TOPIC_SWARM, S.TOPIC_GBEST, S.TOPIC_METRICS, S.TOPIC_EVENTS, S.TOPIC_SUMMARY]
+            behaviour = [S.TOPIC_SWARM, S.TOPIC_STATE, S.TOPIC_GBEST, S.TOPIC_METRICS, S.TOPIC_EVENTS, S.TOPIC_SUMMARY]
             same_schema = {
                 t: _schema_key(left.schemas.get(t)) == _schema_key(right.schemas.get(t))
                 for t in behaviour
@@ -138,6 +141,9 @@ def _structure_notes(report: DiffReport, left: _McapSide, right: _McapSide) -> s
             f"{left.counts.get(S.TOPIC_SWARM, 0)} vs {right.counts.get(S.TOPIC_SWARM, 0)} snapshots; the per-iteration "
             f"topics (gbest, metrics, events) are compared at every iteration"
         )
+    for side, other in ((left, right), (right, left)):
+        if side.lineage:
+            report.notes.append(_lineage_note(side, other))
     for key, what in (("particles", "particles"), ("waypoints", "waypoints per particle")):
         if ra.get(key) != rb.get(key):
             report.notes.append(f"the swarms differ in size: {ra.get(key)} vs {rb.get(key)} {what}; "
@@ -158,6 +164,16 @@ def _structure_notes(report: DiffReport, left: _McapSide, right: _McapSide) -> s
         if (sa and sa.name) != (sb and sb.name):
             report.notes.append(f"{topic} has schema {sa and sa.name} in a, {sb and sb.name} in b")
     return thinned
+
+
+def _lineage_note(side: _McapSide, other: _McapSide) -> str:
+    """``run-at40-1a2b3c4d.mcap resumed run.mcap (the other file) at iteration 40, with {"c2": 2.0}``."""
+    lineage = side.lineage
+    changes = lineage.get("changes", "{}")
+    how = "unchanged" if changes in ("", "{}") else f"with {changes}"
+    parent = lineage.get("parent_file", "?")
+    relation = " (the other file)" if parent == other.path.name else ""
+    return f"{side.path.name} resumed {parent}{relation} at iteration {lineage.get('iteration', '?')}, {how}"
 
 
 def _pairs(stream_a: Iterator[Any], stream_b: Iterator[Any]) -> Iterator[tuple[int, list[tuple[str, Any, Any]]]]:
