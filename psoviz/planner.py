@@ -58,6 +58,9 @@ class RunInfo:
     versions: dict[str, str]
     # {"name": ..., "settings": {...}}: which optimizer ran (psoviz.optimizers.describe)
     optimizer: dict[str, Any] = field(default_factory=lambda: {"name": "psoviz", "settings": {}})
+    # numpy's ``bit_generator.state`` of the run's generator now: called in ``write``, the state
+    # after that snapshot, what a recorder keeps to resume the run from it (psoviz.resume).
+    generator_state: Callable[[], dict[str, Any]] | None = None
 
 
 @dataclass(frozen=True)
@@ -178,12 +181,17 @@ def plan(
     observers: Iterable[Observer | Callable[[pso.SwarmState], Any]] = (),
     optimum: Optimum | None = None,
     optimizer: str | Optimizer | None = None,
+    resume_from: Iterable[tuple[pso.SwarmState, dict[str, Any]]] | None = None,
 ) -> Result:
     """Plan a path with PSO; every iteration goes to each observer in order.
 
     ``seed`` overrides the scenario's ``pso.seed``. ``optimizer``: a name of
     :func:`psoviz.optimizers.names` (default ``"psoviz"``) or an object implementing
-    :class:`psoviz.optimizers.Optimizer`; every one minimizes the same path cost. Ctrl-C (KeyboardInterrupt)
+    :class:`psoviz.optimizers.Optimizer`; every one minimizes the same path cost.
+    ``resume_from``: a recorded run's states 0..N, each with numpy's ``bit_generator.state``
+    after it (:func:`psoviz.resume` reads them from an MCAP file): they go to the observers as
+    they are, then the optimizer continues from the last with ``scenario``'s settings and that
+    generator state, instead of a new initial swarm. Ctrl-C (KeyboardInterrupt)
     ends the run early: observers are closed with the partial result, whose
     ``stop_reason`` is ``"interrupted"``. An observer that raises stops the run
     with :class:`~psoviz.errors.RecordingError`.
@@ -198,7 +206,7 @@ def plan(
     driver = resolve(optimizer)
     sinks = [_as_observer(o) for o in observers]
     info = RunInfo(scenario=scenario, seed=settings.seed, optimum=optimum, cost=cost, versions=versions(),
-                   optimizer=describe(driver))
+                   optimizer=describe(driver), generator_state=lambda: rng.bit_generator.state)
 
     began = time.perf_counter()
     opened: list[Observer] = []
@@ -206,12 +214,12 @@ def plan(
         for sink in sinks:
             _call(sink, "open", info)
             opened.append(sink)
-        seeds = None
-        if settings.init == "expert" and optimum.reachable:
-            seeds = cost.encode(optimum.path, settings.waypoints)[None]
-        problem = Problem(scenario=scenario, cost=cost, bounds=bounds, seed_positions=seeds)
-        state = _checked_state(driver.initialize(problem, rng), None, problem, driver)
-        state, reason, first_feasible = _iterate(state, driver, problem, rng, sinks)
+        problem = Problem(scenario=scenario, cost=cost, bounds=bounds, seed_positions=_expert_seeds(scenario, cost, optimum))
+        if resume_from is None:
+            start = [(_checked_state(driver.initialize(problem, rng), None, problem, driver), None)]
+        else:
+            start = resume_from
+        state, reason, first_feasible = _iterate(start, driver, problem, rng, sinks)
     except BaseException:
         for sink in opened:
             _close_quietly(sink, None)
@@ -230,27 +238,41 @@ def plan(
     return result
 
 
+def _expert_seeds(scenario: Scenario, cost: SwarmCost, optimum: Optimum) -> np.ndarray | None:
+    """The exact optimum as the one particle to start from, when the scenario asks (``init: expert``)."""
+    if scenario.pso.init == "expert" and optimum.reachable:
+        return cost.encode(optimum.path, scenario.pso.waypoints)[None]
+    return None
+
+
 def _iterate(
-    state: pso.SwarmState,
+    start: Iterable[tuple[pso.SwarmState, dict[str, Any] | None]],
     driver: Optimizer,
     problem: Problem,
     rng: np.random.Generator,
     sinks: list[Observer],
 ) -> tuple[pso.SwarmState, str, int | None]:
-    """Step from the initial state until a stop criterion or Ctrl-C, handing every state to the sinks.
+    """Step from the last of the ``start`` states until a stop criterion or Ctrl-C, handing every state to the sinks.
 
+    ``start``: the initial state, or a resumed run's states 0..N; each with the generator's state
+    after it (None: as ``rng`` is). Only the last is checked for a stop: the others went on.
     Returns the last state, why the run stopped ("interrupted" for Ctrl-C) and the first
     iteration whose global best was collision-free.
     """
     stop_reason = getattr(driver, "stop_reason", None) or iteration_limit
+    upcoming = iter(start)
+    state, generator_state = next(upcoming)
     held = HeldInterrupts()  # Ctrl-C waits until every observer has the whole iteration
     first_feasible: int | None = None
     held.install()
     try:
         while True:
+            if generator_state is not None:
+                rng.bit_generator.state = generator_state
             if first_feasible is None and state.gbest_collision_free:
                 first_feasible = state.iteration
-            reason = stop_reason(problem, state)
+            following = next(upcoming, None)
+            reason = stop_reason(problem, state) if following is None else None
             if reason is not None:
                 state = pso.mark_stopped(state, reason)
             held.holding = True
@@ -262,7 +284,8 @@ def _iterate(
                 return state, reason, first_feasible
             if stop is not None:  # every sink has this iteration: it is the last
                 return pso.mark_stopped(state, stop.reason), stop.reason, first_feasible
-            state = _checked_state(driver.step(problem, state, rng), state, problem, driver)
+            state, generator_state = following or (
+                _checked_state(driver.step(problem, state, rng), state, problem, driver), None)
     except KeyboardInterrupt:
         return state, "interrupted", first_feasible
     finally:
