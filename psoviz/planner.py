@@ -188,10 +188,9 @@ def plan(
     ``seed`` overrides the scenario's ``pso.seed``. ``optimizer``: a name of
     :func:`psoviz.optimizers.names` (default ``"psoviz"``) or an object implementing
     :class:`psoviz.optimizers.Optimizer`; every one minimizes the same path cost.
-    ``resume_from``: a recorded run's states 0..N, each with numpy's ``bit_generator.state``
-    after it (:func:`psoviz.resume` reads them from an MCAP file): they go to the observers as
-    they are, then the optimizer continues from the last with ``scenario``'s settings and that
-    generator state, instead of a new initial swarm. Ctrl-C (KeyboardInterrupt)
+    ``resume_from``: a recorded run's states 0..N, each with numpy's ``bit_generator.state`` after
+    it (:func:`psoviz.resume`), go to the observers as they are; the optimizer continues from the
+    last with that generator state. Ctrl-C (KeyboardInterrupt)
     ends the run early: observers are closed with the partial result, whose
     ``stop_reason`` is ``"interrupted"``. An observer that raises stops the run
     with :class:`~psoviz.errors.RecordingError`.
