@@ -25,6 +25,7 @@ _EXPORTS = {
     "RecordingError": "errors", "RenderError": "errors", "ScenarioError": "errors",
     "Observer": "planner", "Result": "planner", "RunInfo": "planner", "StopRun": "planner", "plan": "planner",
     "SwarmState": "pso",
+    "Recording": "recording",
     "RecordingOptions": "run", "RunOutcome": "run", "run_scenario": "run",
     "Optimum": "reference", "grid_optimum": "reference", "optimum_for": "reference",
     "visibility_optimum": "reference",
@@ -55,6 +56,7 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerl
     from .errors import InputError, NoAdapterError, NoPathError, PsovizError, RecordingError, RenderError, ScenarioError
     from .planner import Observer, Result, RunInfo, StopRun, plan
     from .pso import SwarmState
+    from .recording import Recording
     from .reference import Optimum, grid_optimum, optimum_for, visibility_optimum
     from .run import RecordingOptions, RunOutcome, run_scenario
     from .scenario import Obstacle, PSOSettings, Scenario

@@ -23,7 +23,7 @@ from .geometry import CONTACT_TOLERANCE, path_clearance, path_collision_length, 
 from .reference import Optimum, optimum_for
 from .scenario import PSOSettings, Scenario
 
-__all__ = ["StopRun", "Observer", "RunInfo", "Result", "plan", "versions"]
+__all__ = ["StopRun", "Observer", "RunInfo", "Result", "judge", "plan", "versions"]
 
 
 def versions() -> dict[str, str]:
@@ -203,7 +203,7 @@ def plan(
         for sink in opened:
             _close_quietly(sink, None)
         raise
-    result = _judge(scenario, cost, optimum, state, reason, time.perf_counter() - began, first_feasible)
+    result = judge(scenario, cost, optimum, state, reason, time.perf_counter() - began, first_feasible)
     errors: list[str] = []
     # A Ctrl-C or SIGTERM while the files are finished waits until every one is (then raises).
     # A sink that keeps serving until Ctrl-C (a live server) closes after them, interruptible.
@@ -297,7 +297,7 @@ def _close_quietly(sink: Observer, result: Result | None) -> None:
         pass
 
 
-def _judge(
+def judge(
     scenario: Scenario,
     cost: SwarmCost,
     optimum: Optimum,
@@ -306,6 +306,11 @@ def _judge(
     seconds: float,
     first_feasible: int | None,
 ) -> Result:
+    """The run's outcome from its last ``state``: the global best's path, verified exactly.
+
+    ``reason``: why the run stopped; ``seconds``: its wall time (reported, never recorded);
+    ``first_feasible``: the first iteration whose global best was collision-free, if any.
+    """
     path = cost.route(state.gbest_position)
     rects = scenario.obstacle_bounds(inflated=True)
     inside, outside = path_collision_length(path, rects, scenario.free_box())

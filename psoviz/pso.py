@@ -32,9 +32,10 @@ from __future__ import annotations
 
 import math
 import sys
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from functools import cached_property
-from typing import NamedTuple
+from types import MappingProxyType
+from typing import Mapping, NamedTuple
 
 import numpy as np
 
@@ -43,7 +44,7 @@ from .events import Event, EventKind
 from .geometry import segment_lengths
 from .scenario import PSOSettings
 
-__all__ = ["SwarmLimits", "SwarmState", "initialize", "mark_stopped", "step", "stop_reason"]
+__all__ = ["SwarmLimits", "SwarmState", "initialize", "leader_record", "mark_stopped", "personal_bests", "step", "stop_reason"]
 
 # Initialization, not tuned per scenario (see _random_paths):
 ONE_VIA_SHARE = 0.5  # share of particles detouring through one via point; the others through two
@@ -85,6 +86,9 @@ class SwarmState:
     subswarm: np.ndarray | None = None  # (n,) the island of each particle, all 0 once merged
     stop_reason: str | None = None  # set on the run's last state: "iteration limit" or "converged"
     pbest_collision_free: np.ndarray | None = None  # (n,) bool: the cost's verdict on each personal best
+    # Any other per-iteration numbers by name (a user loop's own metrics, see psoviz.Recording):
+    # recorded as time series beside the metrics. Read-only; psoviz's planner leaves it empty.
+    extras: Mapping[str, float] = field(default_factory=lambda: _NO_EXTRAS)
 
     def __post_init__(self) -> None:
         # Through __dict__, as object.__setattr__ would, at a third of its cost per array (the
@@ -94,6 +98,8 @@ class SwarmState:
             value = fields[name]
             if value is not None and (not isinstance(value, np.ndarray) or value.flags.writeable):
                 fields[name] = _frozen(value)
+        if fields["extras"] is not _NO_EXTRAS:
+            fields["extras"] = MappingProxyType({str(k): float(v) for k, v in fields["extras"].items()})
 
     @property
     def particles(self) -> int:
@@ -123,7 +129,11 @@ class SwarmState:
 
     @cached_property
     def metrics(self) -> dict[str, float]:
-        """Convergence diagnostics of this iteration, computed once however many sinks ask."""
+        """Convergence diagnostics of this iteration, computed once however many sinks ask.
+
+        Then the :attr:`extras`, by their own names. ``mean_speed`` is NaN when the velocities are
+        unknown (NaN: a user loop that logs none), ``subswarms`` is left out without sub-swarms.
+        """
         n = self.particles
         deviation = self.positions.reshape(n, -1)
         deviation = deviation - deviation.mean(axis=0)  # from the centroid, in the 2K-dim search space
@@ -139,8 +149,12 @@ class SwarmState:
             "feasible_fraction": float(np.count_nonzero(self.terms.collision_free) / n),
             "rho": float(self.rho),
             "inertia": float(self.inertia),
-            "subswarms": float(self.subswarm.max() + 1),
+            **({"subswarms": float(self.subswarm.max() + 1)} if self.subswarm is not None else {}),
+            **self.extras,
         }
+
+
+_NO_EXTRAS: Mapping[str, float] = MappingProxyType({})
 
 
 _ARRAYS = (
@@ -274,7 +288,7 @@ def step(
     terms = cost(positions)
     costs = terms.total
     bests = personal_bests(state, positions, terms, costs)
-    successes, failures, events = _leader_record(state, bests)
+    successes, failures, events = leader_record(state, bests)
     rho, rho_events = gcpso_radius(state.rho, successes, failures, settings)
     stall = 0 if state.gbest_cost - float(bests.costs[bests.leader]) > settings.epsilon else state.stall + 1
     subswarm = state.subswarm
@@ -419,7 +433,7 @@ def personal_bests(state: SwarmState, positions: np.ndarray, terms: CostTerms, c
     )
 
 
-def _leader_record(state: SwarmState, bests: Bests) -> tuple[int, int, list[Event]]:
+def leader_record(state: SwarmState, bests: Bests) -> tuple[int, int, list[Event]]:
     """GCPSO's consecutive successes and failures of the global best, and the improvement event."""
     tau, leader = state.gbest_index, bests.leader
     old_best, new_best = state.gbest_cost, float(bests.costs[leader])

@@ -414,13 +414,15 @@ class Encoders:
         ``pbests``, the personal bests' paths (the recorder asks only when one of them moved)."""
         i, free = state.iteration, np.asarray(state.terms.collision_free, bool)
         paths = cost.paths(state.positions)
-        tips = np.stack([state.positions, state.positions + state.velocities], axis=2).reshape(-1, 2, 2)
         scenes = [
             (S.TOPIC_SCENE_PATHS, self.polylines_scene(
                 i, "swarm/paths", [(paths[free], _FREE_LINE_RGBA), (paths[~free], _COLLIDING_LINE_RGBA)], thickness)),
-            (S.TOPIC_SCENE_VELOCITIES, self.polylines_scene(
-                i, "swarm/velocities", [(tips, _VELOCITY_LINE_RGBA)], thickness * 0.7)),
         ]
+        # Unknown velocities (NaN: a user loop that logs none, psoviz.Recording) are not drawn.
+        if np.isfinite(state.velocities).all():
+            tips = np.stack([state.positions, state.positions + state.velocities], axis=2).reshape(-1, 2, 2)
+            scenes.append((S.TOPIC_SCENE_VELOCITIES, self.polylines_scene(
+                i, "swarm/velocities", [(tips, _VELOCITY_LINE_RGBA)], thickness * 0.7)))
         if pbests:
             groups = [(cost.paths(state.pbest_positions), _PBEST_LINE_RGBA)]
             scenes.append((S.TOPIC_SCENE_PBESTS, self.polylines_scene(i, "swarm/pbests", groups, thickness)))

@@ -8,7 +8,7 @@ run); :func:`blueprint` holds one view and no panels, the figure alone, for
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Sequence
 
 from ...errors import InputError
 from . import schema
@@ -107,13 +107,14 @@ def blueprint(view: str, info: RecordingInfo) -> Any:
 
 
 def default_blueprint(scenario: Any, optimal_length: float | None = None,
-                      cost_range: tuple[float, float] | None = None) -> Any:
+                      cost_range: tuple[float, float] | None = None, extras: Sequence[str] = ()) -> Any:
     """The layout a recording opens with: 2D map | 3D scene over metrics, events and the run.
 
     The "Path cost" plot's y axis is ``cost_range`` (from :func:`cost_range` of the run's
     collision-free global-best costs: the recorder sends it again at close), else, with
     ``optimal_length``, [0.995, 1.1] x the optimum (a colliding global best costs 1000 more
-    and would flatten everything else).
+    and would flatten everything else). ``extras``: the names of a user loop's own time series
+    (:data:`~psoviz.formats.rrd.schema.EXTRAS`), one more plot when there are any.
     """
     import rerun.blueprint as rrb
 
@@ -121,6 +122,12 @@ def default_blueprint(scenario: Any, optimal_length: float | None = None,
     extent = max(w, h)
     margin = 0.04 * extent
     plots = _metric_plots(optimal_length, cost_range)
+    if extras:
+        plots.append(rrb.TimeSeriesView(
+            name="Your metrics", origin=f"/{schema.EXTRAS}",
+            contents=[f"/{schema.extra_path(name)}" for name in extras],
+            plot_legend=rrb.PlotLegend(corner="RightTop", visible=True),
+        ))
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial2DView(

@@ -120,6 +120,7 @@ class _SeriesBlock:
         self.metrics = np.empty((len(schema.METRIC_NAMES), capacity))
         self.gbest = np.empty((capacity, k, 2))  # the global best's waypoints
         self.leader = np.empty(capacity, dtype=np.int64)
+        self.extras: dict[str, tuple[list[int], list[float]]] = {}  # name -> (iterations, values)
 
 
 class _SwarmBlock:
@@ -189,6 +190,7 @@ class RerunRecorder:
         self._swarm: _SwarmBlock | None = None
         self._events: list[tuple[int, str, str]] = []
         self._feasible_costs: list[float] = []  # collision-free global-best costs: the cost plot's range
+        self._extra_names: list[str] = []  # the extras' series seen so far, in order: the blueprint shows them
         self._closed = False
         self._partial: PartialFile | None = None
         self._drain: PipeDrain | None = None
@@ -337,9 +339,9 @@ class RerunRecorder:
         costs = [*self._feasible_costs, result.final_state.gbest_cost] if result.final_state.gbest_collision_free \
             else self._feasible_costs
         fitted = cost_range(costs, run.optimum.length)
-        if fitted is not None:
-            self._rec.send_blueprint(default_blueprint(run.scenario, run.optimum.length, fitted),
-                                     make_active=self._file_only, make_default=True)
+        if fitted is not None or self._extra_names:
+            blueprint = default_blueprint(run.scenario, run.optimum.length, fitted, extras=self._extra_names)
+            self._rec.send_blueprint(blueprint, make_active=self._file_only, make_default=True)
 
     def _end_stream(self) -> RecordingError | None:
         """Flush and disconnect (Rerun writes the stream's end and footer); the file's error, if any."""
@@ -455,6 +457,10 @@ class RerunRecorder:
         b.metrics[:, i] = [metrics.get(name, np.nan) for name in schema.METRIC_NAMES]
         b.gbest[i] = state.gbest_position
         b.leader[i] = state.gbest_index
+        for name, value in state.extras.items():
+            iterations, values = b.extras.setdefault(name, ([], []))
+            iterations.append(state.iteration)
+            values.append(value)
         b.count += 1
         self._iterations.saw(state.iteration, whole=False)
         if b.count == b.capacity:
@@ -523,8 +529,21 @@ class RerunRecorder:
             on_floor = np.zeros(gbest.shape[:2] + (3,), np.float32)
             on_floor[..., :2] = gbest
             rec.send_columns(schema.SCENE_GBEST, time, rr.LineStrips3D.columns(strips=_strips(on_floor)))
+            self._flush_extras(b)
             self._series = _SeriesBlock(b.capacity, b.k)
         self._flush_events()
+
+    def _flush_extras(self, block: _SeriesBlock) -> None:
+        """The extras' time series (a user loop's own numbers), each styled once when first seen."""
+        import rerun as rr
+
+        for name, (iterations, values) in block.extras.items():
+            path = schema.extra_path(name)
+            if name not in self._extra_names:
+                self._extra_names.append(name)
+                self._rec.log(path, rr.SeriesLines(names=name.replace("_", " ")), static=True)
+            time = [rr.TimeColumn(schema.TIMELINE, sequence=np.array(iterations, dtype=np.int64))]
+            self._rec.send_columns(path, time, rr.Scalars.columns(scalars=np.array(values, dtype=float)))
 
     def _flush_swarm(self) -> None:
         import pyarrow as pa
@@ -547,8 +566,7 @@ class RerunRecorder:
         waypoints = b.positions[:m].reshape(-1, 2).astype(np.float32)
         rec.send_columns(schema.SWARM_WAYPOINTS, time,
                          rr.Points2D.columns(positions=waypoints).partition(per_waypoint))
-        rec.send_columns(schema.SWARM_VELOCITIES, time, rr.Arrows2D.columns(
-            origins=waypoints, vectors=b.velocities[:m].reshape(-1, 2)).partition(per_waypoint))
+        self._send_velocities(b, waypoints)
         pbest = run.cost.paths(b.pbest[:m].reshape(m * n, k, 2))
         rec.send_columns(schema.SWARM_PBEST, time,
                          rr.LineStrips2D.columns(strips=_strips(pbest)).partition(per_particle))
@@ -560,6 +578,24 @@ class RerunRecorder:
         rec.send_columns(schema.SCENE_SWARM, time,
                          rr.LineStrips3D.columns(strips=_strips(lifted)).partition(per_particle))
         self._swarm = _SwarmBlock(b.capacity, n, k)
+
+    def _send_velocities(self, b: _SwarmBlock, waypoints: np.ndarray) -> None:
+        """The velocity arrows of the block's iterations whose velocities are known.
+
+        A user loop that logs no velocities has NaN ones (psoviz.Recording): no arrows then, rather
+        than zero-length ones that would say the swarm stood still.
+        """
+        import rerun as rr
+
+        m, per_iteration = b.count, b.n * b.k
+        known = np.isfinite(b.velocities[:m]).reshape(m, -1).all(axis=1)
+        if not known.any():
+            return
+        rows = np.repeat(known, per_iteration)
+        time = [rr.TimeColumn(schema.TIMELINE, sequence=b.iterations[:m][known])]
+        self._rec.send_columns(schema.SWARM_VELOCITIES, time, rr.Arrows2D.columns(
+            origins=waypoints[rows], vectors=b.velocities[:m].reshape(-1, 2)[rows],
+        ).partition(np.full(int(known.sum()), per_iteration)))
 
     def _flush_events(self) -> None:
         import rerun as rr

@@ -54,6 +54,8 @@ METRIC_NAMES = (
     "feasible_fraction", "rho", "inertia",
 )
 OPTIMAL_LENGTH_SERIES = f"{METRICS}/optimal_length"  # the exact optimum, a flat reference line
+# SwarmState.extras (a user loop's own numbers, psoviz.Recording): one Scalars entity each.
+EXTRAS = f"{METRICS}/extras"
 # AnyValues components on SWARM_PATHS, one value per particle.
 PARTICLE_VALUES = ("cost", "length", "collision", "bounds", "pbest_cost", "collision_free")
 
@@ -61,3 +63,8 @@ PARTICLE_VALUES = ("cost", "length", "collision", "bounds", "pbest_cost", "colli
 def metric_path(name: str) -> str:
     """The entity of one time series."""
     return f"{METRICS}/{name}"
+
+
+def extra_path(name: str) -> str:
+    """The entity of one of the extras' time series (``name``: letters, digits, underscores)."""
+    return f"{EXTRAS}/{name}"
