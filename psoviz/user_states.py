@@ -48,7 +48,7 @@ def _array(name: str, value: Any, shape: tuple[int | None, ...], expected: str) 
     try:
         array = np.array(value, dtype=np.float64)
     except (TypeError, ValueError):
-        raise InputError(f"{name}: expected {expected} of numbers, got {shown(value)}") from None
+        raise InputError(f"{name}: expected numbers in {expected}, got {shown(value)}") from None
     if array.ndim != len(shape) or any(want is not None and got != want for got, want in zip(array.shape, shape)):
         raise InputError(f"{name}: expected {expected}, got shape {array.shape}")
     if array.size == 0:
@@ -148,7 +148,7 @@ class UserSwarm:
         if self.shape is None:
             return _array("positions", positions, (None, None, 2), "an array of shape (particles, waypoints, 2)")
         n, k = self.shape
-        x = _array("positions", positions, (None, None, 2), _shape((n, k, 2)))
+        x = _array("positions", positions, (None, None, 2), f"an array of shape {(n, k, 2)} as in the iterations before")
         if x.shape[:2] != (n, k):
             raise InputError(f"positions: expected shape {(n, k, 2)} as in the iterations before "
                              f"({n} particles, {k} waypoints), got {x.shape}")
