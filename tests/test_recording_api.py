@@ -193,7 +193,7 @@ def test_a_bad_log_raises_one_line_and_the_recording_goes_on(tmp_path):
 BAD_LOGS = [
     ({"positions": np.zeros((N, K))}, f"positions: expected an array of shape ({N}, {K}, 2) as in the iterations "
                                       f"before, got shape ({N}, {K})"),
-    ({"positions": [[[1, "a"]]]}, "positions: expected an array of shape"),
+    ({"positions": [[[1, "a"]]]}, "positions: expected numbers in an array of shape (12, 4, 2)"),
     ({"positions": np.full((N, K, 2), np.nan)}, "positions: expected finite numbers, got nan at index [0, 0, 0]"),
     ({"velocities": np.zeros((N, K + 1, 2))}, f"velocities: expected an array of shape ({N}, {K}, 2), like positions"),
     ({"velocities": np.full((N, K, 2), np.inf)}, "velocities: expected finite numbers, got inf"),
