@@ -23,6 +23,7 @@ from psoviz.formats.mcap import schema as S
 from psoviz.formats.mcap.reader import mcap_info
 from psoviz.formats.rrd import schema as R
 from psoviz.formats.rrd.reader import rrd_info, run_status, scalar_series, swarm_paths
+from psoviz.testing import assert_recordings_match
 from test_record_rerun import rerun_cli
 
 SCENARIO = SCENARIOS / "three_obstacles.yaml"
@@ -131,6 +132,9 @@ def test_diff_of_two_identical_user_runs_exits_0_and_of_different_ones_names_the
     b, _ = record(tmp_path, "b", seed=1)
     c, _ = record(tmp_path, "c", seed=2)
     assert a.files[1].read_bytes() == b.files[1].read_bytes()  # byte-identical MCAP
+    assert_recordings_match(a.files[1], b.files[1])  # psoviz.testing, as for psoviz's own runs
+    with pytest.raises(AssertionError, match="iteration 0"):
+        assert_recordings_match(a.files[1], c.files[1])
     for k in range(2):
         same = invoke("diff", a.files[k], b.files[k])
         assert same.exit_code == 0, same.output
