@@ -258,3 +258,28 @@ def test_the_example_runs_and_records(tmp_path):
     assert "gap" in done.stdout
     assert mcap_info(tmp_path / "example.mcap")["complete"] is True
     assert run_status(tmp_path / "example.rrd")["status"] == R.STATUS_COMPLETE
+
+
+def test_a_recorder_that_cannot_write_ends_the_recording_and_leaves_no_file(tmp_path, monkeypatch):
+    from psoviz.errors import RecordingError
+    from psoviz.formats.mcap.recorder import McapRecorder
+
+    def full(self, state):
+        raise RecordingError(f"cannot write recording {self.path}: No space left on device")
+
+    monkeypatch.setattr(McapRecorder, "write", full)
+    scenario = psoviz.load_scenario(SCENARIO)
+    with pytest.raises(RecordingError, match="mine.mcap: No space left on device"):
+        with psoviz.Recording(scenario, tmp_path / "mine") as rec:
+            hand_written_pso(scenario, 0, rec.log)
+    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(InputError, match="after the recording was closed"):
+        rec.log(iteration=50, positions=np.full((N, K, 2), 5.0))
+
+
+def test_a_cells_mode_world_is_recorded_with_its_own_cost(tmp_path):
+    scenario = psoviz.load_scenario(SCENARIO).with_pso(mode="cells")
+    with psoviz.Recording(scenario, tmp_path / "cells") as rec:
+        hand_written_pso(scenario, 0, rec.log, iterations=5)
+    assert rec.result.scenario.pso.mode == "cells" and mcap_info(rec.files[1])["mode"] == "cells"
+    assert invoke("info", rec.files[0]).exit_code == 0
