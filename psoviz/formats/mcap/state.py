@@ -55,9 +55,11 @@ RECORDED: dict[str, str] = {
     "stop_reason": f"{S.TOPIC_STATE} stop_reason",
     "pbest_collision_free": f"{S.TOPIC_STATE} pbest_collision_free",
 }
-# SwarmState field -> why a recording need not hold it (it is computed from the recorded ones).
-# Empty today: every field is recorded. A cache or a view added to the state belongs here.
-DERIVED: dict[str, str] = {}
+# SwarmState field -> why a resumed run need not restore it from /psoviz/state (computed from the
+# recorded fields, or read by no step). A cache or a view added to the state belongs here.
+DERIVED: dict[str, str] = {
+    "extras": f"a user loop's own metrics (psoviz.Recording), on {S.TOPIC_METRICS} other; never read by a step",
+}
 # CostTerms field -> where it is: the named terms (CostTerms.names()) on /psoviz/swarm, the verdict on /psoviz/state.
 RECORDED_TERMS: dict[str, str] = {
     **{name: f"{S.TOPIC_SWARM} terms[name={name}]" for name in CostTerms.names()},
