@@ -135,7 +135,7 @@ def _structure_notes(report: DiffReport, left: _McapSide, right: _McapSide) -> s
     ra, rb = left.run, right.run
     thinned: set[str] = set()
     if ra.get("record_every") != rb.get("record_every"):
-        thinned = {S.TOPIC_SWARM, S.TOPIC_POINTS}
+        thinned = {S.TOPIC_SWARM, S.TOPIC_STATE, S.TOPIC_POINTS}
         report.notes.append(
             f"record_every differs ({ra.get('record_every')} vs {rb.get('record_every')}): {S.TOPIC_SWARM} holds "
             f"{left.counts.get(S.TOPIC_SWARM, 0)} vs {right.counts.get(S.TOPIC_SWARM, 0)} snapshots; the per-iteration "
