@@ -95,3 +95,33 @@ def test_the_state_channel_keeps_the_file_byte_identical_run_to_run(tmp_path: Pa
     for name in ("a.mcap", "b.mcap"):
         psoviz.plan(small_scenario(12, 15), observers=[McapRecorder(tmp_path / name)])
     assert (tmp_path / "a.mcap").read_bytes() == (tmp_path / "b.mcap").read_bytes()
+
+
+def _protobuf_state(state: SwarmState, generator: dict[str, Any] | None) -> bytes:
+    """psoviz.State filled into Protobuf's own message object: the reference for the hand encoder."""
+    import json
+
+    from psoviz.formats.mcap.encode import Encoders
+
+    message = Encoders.load().ps["State"](
+        iteration=state.iteration, generator=json.dumps(generator, sort_keys=True) if generator else "",
+        collision_free=state.terms.collision_free.tolist(), pbest_collision_free=state.pbest_collision_free.tolist(),
+        subswarm=state.subswarm.tolist(), stop_reason=state.stop_reason or "")
+    for event in state.events:
+        message.events.add(kind=event.kind.name, text=str(event))
+    return message.SerializeToString()
+
+
+def test_the_hand_encoded_state_is_the_bytes_protobuf_writes() -> None:
+    from dataclasses import replace
+
+    from psoviz.formats.mcap.encode import Encoders
+
+    keeper = _Keeper()
+    psoviz.plan(small_scenario(12, 12, subswarms=4, merge_fraction=0.5), observers=[keeper])
+    encode = Encoders.load().state
+    for state, generator in keeper.states:
+        assert encode(state, generator) == _protobuf_state(state, generator), state.iteration
+    last, generator = keeper.states[-1]
+    wide = np.array([0, 1, 127, 128, 300, 16383, 16384, 2**31 - 1, 5, 7, 9, 11][: last.particles])
+    assert last.stop_reason and encode(replace(last, subswarm=wide), None) == _protobuf_state(replace(last, subswarm=wide), None)

@@ -87,6 +87,32 @@ def _length_delimited(field: int, data: bytes) -> bytes:
     return _key(field, 2) + _varint(len(data)) + data
 
 
+def _string(field: int, text: str) -> bytes:
+    """A proto3 ``string``: absent when empty, as Protobuf does."""
+    return _length_delimited(field, text.encode("utf-8")) if text else b""
+
+
+def _packed_varints(field: int, values: np.ndarray) -> bytes:
+    """A packed ``repeated bool`` or ``uint32``: each value's varint, built in numpy passes (7 bits a byte)."""
+    v = np.asarray(values).astype(np.uint64).ravel()
+    if not v.size:
+        return b""
+    if int(v.max()) < 0x80:  # bools, small indices: one byte a value
+        data = v.astype(np.uint8).tobytes()
+    else:
+        sizes = np.ones(v.size, np.int64)
+        for k in range(1, 10):
+            sizes += v >= np.uint64(1) << np.uint64(7 * k)
+        out = np.empty(int(sizes.sum()), np.uint8)
+        first = np.cumsum(sizes) - sizes
+        for k in range(int(sizes.max())):
+            has = sizes > k
+            low = ((v[has] >> np.uint64(7 * k)) & np.uint64(0x7F)).astype(np.uint8)
+            out[first[has] + k] = low | np.where(sizes[has] > k + 1, 0x80, 0).astype(np.uint8)
+        data = out.tobytes()
+    return _key(field, 2) + _varint(len(data)) + data
+
+
 class Encoders:
     """Message classes and builders; created once per process on first use (lazy heavy imports)."""
 
@@ -208,6 +234,25 @@ class Encoders:
         for field, array in ((8, state.pbest_positions), (9, state.pbest_costs), (10, state.pbest_lengths)):
             parts.extend(_packed_doubles(field, array))
         return parts
+
+    def state(self, state: SwarmState, generator: dict[str, Any] | None) -> bytes:
+        """psoviz.State (see :mod:`~psoviz.formats.mcap.state`), encoded by hand: the bytes Protobuf writes.
+
+        ``generator``: numpy's ``bit_generator.state`` after ``state`` (None: unknown, written as "").
+        By hand, as the swarm: filling the message's lists cost 160 us at 1,000 particles.
+        """
+        events = b"".join(
+            _length_delimited(6, _string(1, getattr(getattr(event, "kind", None), "name", "")) + _string(2, str(event)))
+            for event in state.events)
+        return b"".join((
+            _uint(1, state.iteration),
+            _string(2, json.dumps(generator, sort_keys=True) if generator is not None else ""),
+            _packed_varints(3, state.terms.collision_free),
+            _packed_varints(4, state.pbest_collision_free),
+            _packed_varints(5, state.subswarm),
+            events,
+            _string(7, state.stop_reason or ""),
+        ))
 
     def gbest(self, state: SwarmState, path: np.ndarray) -> bytes:
         tau = state.gbest_index

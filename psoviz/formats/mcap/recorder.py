@@ -45,7 +45,6 @@ from ...outputs import PartialFile
 from ..lifecycle import CommitGroup, RecordedIterations, write_failure
 from . import schema as S
 from .encode import Encoders
-from .state import state_message
 
 if TYPE_CHECKING:  # pragma: no cover
     from ...planner import Result, RunInfo
@@ -173,7 +172,7 @@ class McapRecorder:
         messages = []
         if whole:
             messages.append((S.TOPIC_SWARM, enc.swarm_parts(state)))
-            messages.append((S.TOPIC_STATE, state_message(enc.ps["State"], state, self._generator)))
+            messages.append((S.TOPIC_STATE, enc.state(state, self._generator)))
             messages.append((S.TOPIC_POINTS, enc.points_parts(state)))
             messages.extend(self._scenes(state))
         leader = (state.gbest_index, state.gbest_cost)
@@ -241,7 +240,7 @@ class McapRecorder:
         elif swarm:
             self._iterations.saw_whole(i)
             self._commit(i, [(S.TOPIC_SWARM, enc.swarm_parts(final)),
-                             (S.TOPIC_STATE, state_message(enc.ps["State"], final, self._generator)),
+                             (S.TOPIC_STATE, enc.state(final, self._generator)),
                              (S.TOPIC_POINTS, enc.points_parts(final)),
                              *self._scenes(final)])
         closing = closing_event(result)

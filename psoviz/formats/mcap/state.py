@@ -10,7 +10,8 @@ three messages of that iteration:
 
 :data:`RECORDED` says where each field of SwarmState is; a field that is in neither it nor
 :data:`DERIVED` fails tests/test_resume_state.py, so a field added to the core cannot go
-unrecorded. :func:`restore_state` builds the state back, bit for bit.
+unrecorded. :func:`restore_state` builds the state back, bit for bit; the message is encoded by
+:meth:`psoviz.formats.mcap.encode.Encoders.state`.
 
 Example::
 
@@ -32,7 +33,7 @@ from ...events import Event, EventKind
 from ...pso import SwarmState
 from . import schema as S
 
-__all__ = ["DERIVED", "RECORDED", "RECORDED_TERMS", "restore_state", "state_message"]
+__all__ = ["DERIVED", "RECORDED", "RECORDED_TERMS", "restore_state"]
 
 # SwarmState field -> where a recording holds it (topic and field of the same iteration).
 RECORDED: dict[str, str] = {
@@ -63,22 +64,6 @@ RECORDED_TERMS: dict[str, str] = {
     **{name: f"{S.TOPIC_SWARM} terms[name={name}]" for name in CostTerms.names()},
     "collision_free": f"{S.TOPIC_STATE} collision_free",
 }
-
-
-def state_message(message_class: Any, state: SwarmState, generator: Mapping[str, Any] | None) -> bytes:
-    """``psoviz.State`` of ``state``; ``generator``: numpy's ``bit_generator.state`` after it (None: unknown)."""
-    message = message_class(
-        iteration=state.iteration,
-        generator=json.dumps(generator, sort_keys=True) if generator is not None else "",
-        collision_free=np.asarray(state.terms.collision_free, bool).tolist(),
-        pbest_collision_free=np.asarray(state.pbest_collision_free, bool).tolist(),
-        subswarm=np.asarray(state.subswarm).tolist(),
-        stop_reason=state.stop_reason or "",
-    )
-    for event in state.events:
-        kind = getattr(event, "kind", None)
-        message.events.add(kind=kind.name if kind is not None else "", text=str(event))
-    return message.SerializeToString()
 
 
 def restore_state(
