@@ -180,8 +180,8 @@ def plan(
     ``seed`` overrides the scenario's ``pso.seed``. ``resume_from``: a recorded run's states
     0..N, each with numpy's ``bit_generator.state`` after it (:func:`psoviz.resume` reads them
     from an MCAP file): they go to the observers as they are, then PSO continues from the last
-    with ``scenario``'s settings and that generator state, instead of a new initial swarm. Ctrl-C (KeyboardInterrupt)
-    ends the run early: observers are closed with the partial result, whose
+    with ``scenario``'s settings and that generator state, instead of a new initial swarm.
+    Ctrl-C (KeyboardInterrupt) ends the run early: observers are closed with the partial result, whose
     ``stop_reason`` is ``"interrupted"``. An observer that raises stops the run
     with :class:`~psoviz.errors.RecordingError`.
     """
