@@ -86,6 +86,7 @@ class FoxgloveServer(McapRecorder):
         foxglove = _sdk()
         enc = Encoders.load()
         self._enc, self._cost = enc, run.cost
+        self._generator_state = getattr(run, "generator_state", None)  # /psoviz/state as the file has it
         self._extent = max(run.scenario.width, run.scenario.height)
         self._thickness = self._extent * 0.006
         # psoviz's own context: nothing reaches other sinks of the process. Held: when it is
