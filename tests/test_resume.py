@@ -239,3 +239,16 @@ def test_refused_in_one_line_with_exit_2_and_nothing_written(parents, tmp_path, 
     code, output = _cli(*args, "--out", str(out), "-q")
     assert code == 2 and message in output and len(output.strip().splitlines()) == 1, output
     assert not out.exists() or not any(out.iterdir())
+
+
+@pytest.mark.slow
+def test_the_resumed_rerun_recording_is_the_parent_s_too(tmp_path) -> None:
+    from psoviz.formats.rrd.recorder import RerunRecorder
+
+    parent = tmp_path / "parent" / "three_obstacles.mcap"
+    parent.parent.mkdir()
+    _record(parent, 5, observers=(RerunRecorder(parent.with_suffix(".rrd"), record_every=5),))
+    outcome = resume_run(parent, 32, out_dir=tmp_path)
+    rrd = next(p for p in outcome.recordings if p.suffix == ".rrd")
+    report = diff_recordings(parent.with_suffix(".rrd"), rrd)
+    assert report.equal, report.text()
