@@ -249,7 +249,7 @@ class Encoders:
             _string(2, json.dumps(generator, sort_keys=True) if generator is not None else ""),
             _packed_varints(3, state.terms.collision_free),
             _packed_varints(4, state.pbest_collision_free),
-            _packed_varints(5, state.subswarm),
+            _packed_varints(5, state.subswarm if state.subswarm is not None else ()),  # none: no islands
             events,
             _string(7, state.stop_reason or ""),
         ))

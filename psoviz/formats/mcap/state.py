@@ -87,9 +87,10 @@ def restore_state(
         events = tuple(Event(EventKind[e["kind"]], e["text"]) for e in state["events"])
     except KeyError as exc:
         raise RecordingError(f"{where}: iteration {iteration}: the recorded state lacks {exc.args[0]!r}") from None
-    subswarm = np.asarray(state["subswarm"], np.int64)
+    # An optimizer without islands (a user's loop, pyswarms) records none: restored as None.
+    subswarm = np.asarray(state["subswarm"], np.int64) if len(state["subswarm"]) or not n else None
     pbest_free = np.asarray(state["pbest_collision_free"], bool)
-    if not (len(subswarm) == len(pbest_free) == len(terms.collision_free) == n == len(swarm["costs"])):
+    if not (len(subswarm if subswarm is not None else pbest_free) == len(pbest_free) == len(terms.collision_free) == n == len(swarm["costs"])):
         raise RecordingError(f"{where}: iteration {iteration}: the recorded state is not of {n} particles")
     restored = SwarmState(
         iteration=iteration, positions=swarm["positions"], velocities=swarm["velocities"], costs=swarm["costs"],
