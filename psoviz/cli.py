@@ -17,6 +17,7 @@ import click
 
 from ._version import __version__
 from .errors import InputError, NoPathError, PsovizError
+from .optimizers.registry import BUILTIN_NAMES as OPTIMIZERS
 from .text import printable
 
 EXIT_INTERRUPTED = 130
@@ -114,7 +115,8 @@ def _summary(result: Any, recordings: list[Path]) -> str:
     s = result.scenario
     optimum = result.optimum
     lines = [
-        f"{printable(s.name)}: seed {result.seed}, {s.pso.particles} particles, {s.pso.waypoints} waypoints, mode {s.pso.mode}",
+        f"{printable(s.name)}: seed {result.seed}, {s.pso.particles} particles, {s.pso.waypoints} waypoints, mode {s.pso.mode}"
+        + ("" if result.optimizer["name"] == "psoviz" else f", optimizer {printable(result.optimizer['name'])}"),
         f"  path length     {_number(result.path_length)}",
         f"  exact optimum   {_number(optimum.length)} ({optimum.method})",
         f"  gap             {_number(result.gap_percent, 3)} %",
@@ -138,6 +140,9 @@ def _summary(result: Any, recordings: list[Path]) -> str:
 @click.option("--iterations", type=click.IntRange(min=1), help="Override pso.iterations.")
 @click.option("--waypoints", type=click.IntRange(min=1), help="Override pso.waypoints.")
 @click.option("--mode", type=click.Choice(["continuous", "cells"]), help="Override pso.mode.")
+@click.option("--optimizer", type=click.Choice(OPTIMIZERS), default="psoviz", show_default=True,
+              help="Who moves the swarm: psoviz's planner, the paper's single swarm, or pyswarms' global/local "
+                   "best PSO (needs psoviz[pyswarms]); the same path cost and recordings for all.")
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE",
               help="Override any scenario field by its path, checked as the file is (pso.c1=1.7, robot.clearance=0.1, "
                    "obstacles[0].size=[2, 1]); repeatable.")
@@ -161,7 +166,7 @@ def _summary(result: Any, recordings: list[Path]) -> str:
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar and no summary.")
 def run(
     scenario: Path, seed: int | None, particles: int | None, iterations: int | None, waypoints: int | None,
-    mode: str | None, sets: tuple[str, ...], out_dir: Path, no_rrd: bool, no_mcap: bool, spawn: bool,
+    mode: str | None, optimizer: str, sets: tuple[str, ...], out_dir: Path, no_rrd: bool, no_mcap: bool, spawn: bool,
     connect: str | None, record_every: int, foxglove: bool, foxglove_port: int, foxglove_rate: float,
     render_figures: bool, as_json: bool, quiet: bool,
 ) -> None:
@@ -178,7 +183,7 @@ def run(
     progress = [_Progress()] if not quiet and not as_json and sys.stderr.isatty() else []
     try:
         outcome = run_scenario(scenario, overrides=overrides, recording=recording, render_figures=render_figures,
-                               observers=progress, interrupt_on_sigterm=True, sets=sets)
+                               observers=progress, interrupt_on_sigterm=True, sets=sets, optimizer=optimizer)
     except UnreachableGoalError as exc:
         if as_json:
             click.echo(json.dumps({"scenario": exc.scenario, "error": str(exc), "collision_free": False}))

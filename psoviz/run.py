@@ -18,6 +18,7 @@ from .errors import InputError, UnreachableGoalError
 from .interrupts import sigterm_as_interrupt
 from .outputs import file_stem
 from .text import printable
+from .optimizers import resolve
 from .planner import Observer, Result, plan
 from .pso import SwarmState
 from .reference import optimum_for
@@ -86,6 +87,7 @@ def run_scenario(
     observers: Iterable[Observer | Callable[[SwarmState], Any]] = (),
     interrupt_on_sigterm: bool = False,
     sets: Sequence[str] = (),
+    optimizer: Any = None,
 ) -> RunOutcome:
     """Plan ``scenario`` (a file or a Scenario) with PSO, record it, and render figures if asked.
 
@@ -95,6 +97,7 @@ def run_scenario(
     when no collision-free path exists, and :class:`InterruptedBeforeFirstIteration` when
     interrupted before the first iteration; a later interruption ends the run early
     (``result.interrupted``). ``interrupt_on_sigterm``: SIGTERM interrupts the run like Ctrl-C.
+    ``optimizer``: a name or an optimizer object, as :func:`psoviz.plan` takes it.
     """
     if render_figures and not recording.rrd:
         raise InputError("render_figures needs the Rerun recording (rrd=True)")
@@ -105,6 +108,7 @@ def run_scenario(
     else:
         problem = load_scenario(scenario, overrides=sets)
     problem = problem.with_pso(**dict(overrides or {}))
+    driver = resolve(optimizer)  # an unknown or uninstalled optimizer is refused before anything is recorded
     optimum = optimum_for(problem)
     if not optimum.reachable:
         where = Path(scenario).name if not isinstance(scenario, Scenario) else problem.name
@@ -121,7 +125,7 @@ def run_scenario(
     with sigterm_as_interrupt() if interrupt_on_sigterm else contextlib.nullcontext():
         try:
             result = plan(problem, observers=[*recorders, *observers, lambda s: written or written.append(1)],
-                          optimum=optimum)
+                          optimum=optimum, optimizer=driver)
         except KeyboardInterrupt:
             if written:  # while the finished run's files were closed: they are complete
                 raise

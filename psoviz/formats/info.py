@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +27,7 @@ def recording_info(path: Path) -> dict[str, Any]:
                                        "iterations_recorded", "status")},
         "complete": facts["status"] == "complete",
         **{key: facts[key] for key in ("stop_reason", "gbest_cost", "gbest_length", "optimal_length",
-                                       "collision_free", "streams")},
+                                       "collision_free", "optimizer", "optimizer_settings", "streams")},
     }
 
 
@@ -43,6 +44,8 @@ def format_info(info: dict[str, Any]) -> str:
     lines = [
         f"{printable(info['file'])} ({info['format']}, {info['bytes']:,} bytes)",
         f"  scenario        {printable(_value(info['scenario']))}, seed {_value(info['seed'])}",
+        f"  optimizer       {printable(_value(info['optimizer']))}"
+        + (f" {printable(json.dumps(info['optimizer_settings'], sort_keys=True))}" if info["optimizer_settings"] else ""),
         f"  swarm           {_value(info['particles'])} particles x {_value(info['waypoints'])} waypoints",
         f"  iterations      {_value(info['iterations'])} run, {_value(info['iterations_recorded'])} recorded"
         + (f" (every {info['record_every']})" if info.get("record_every", 1) not in (None, 1) else ""),

@@ -15,6 +15,11 @@ caller's state afterwards (``np.random.get_state``/``set_state``), so a run is a
 its seed and the caller's global stream is left as it was. Not thread-safe: another thread
 drawing from ``np.random`` during a step would see and change the optimizer's numbers.
 
+Logging: pyswarms configures the root logger whenever it makes an object (a handler on
+stderr, a ``report.log`` in the working directory). psoviz makes its objects with pyswarms'
+``LOG_CFG`` pointed at a configuration that changes nothing (``pyswarms_logging.yaml``), once
+per optimizer, and restores ``LOG_CFG`` afterwards: the caller's logging stays as it was.
+
 Needs pyswarms (``pip install 'psoviz[pyswarms]'``); it is imported when an optimizer is made.
 """
 
@@ -22,7 +27,9 @@ from __future__ import annotations
 
 import contextlib
 import importlib.util
-from typing import Any, Iterator
+import os
+from pathlib import Path
+from typing import Any, Iterator, NamedTuple
 
 import numpy as np
 
@@ -38,6 +45,7 @@ DEFAULT_OPTIONS = {"c1": 1.49445, "c2": 1.49445, "w": 0.729}
 DEFAULT_NEIGHBOURS = {"k": 5, "p": 2}  # LocalBestPSO: 5 nearest (the particle itself included), Euclidean
 BOUNDARY = "periodic"  # GlobalBestPSO's and LocalBestPSO's default boundary handler
 VELOCITY = "unmodified"  # and velocity handler (no clamp)
+_NO_LOGGING = Path(__file__).with_name("pyswarms_logging.yaml")
 
 
 def require_pyswarms(name: str) -> None:
@@ -55,6 +63,44 @@ def seeded_global_random(rng: np.random.Generator) -> Iterator[None]:
         yield
     finally:
         np.random.set_state(saved)
+
+
+@contextlib.contextmanager
+def _logging_left_alone() -> Iterator[None]:
+    """pyswarms' objects made with its LOG_CFG naming a configuration that changes nothing."""
+    saved = os.environ.get("LOG_CFG")
+    os.environ["LOG_CFG"] = str(_NO_LOGGING)
+    try:
+        yield
+    finally:
+        if saved is None:
+            os.environ.pop("LOG_CFG", None)
+        else:
+            os.environ["LOG_CFG"] = saved
+
+
+class _Backend(NamedTuple):
+    """The pyswarms functions and objects one optimizer uses (its handlers and topology hold no run state)."""
+
+    topology: Any
+    velocity_handler: Any
+    boundary_handler: Any
+    compute_pbest: Any
+    create_swarm: Any
+    swarm: Any  # the Swarm class
+
+
+def _backend(topology: str) -> _Backend:
+    with _logging_left_alone():
+        from pyswarms.backend.generators import create_swarm
+        from pyswarms.backend.handlers import BoundaryHandler, VelocityHandler
+        from pyswarms.backend.operators import compute_pbest
+        from pyswarms.backend.swarms import Swarm
+        from pyswarms.backend.topology import Ring, Star
+
+        # Ring(static=False): the neighbours are found again at every iteration, as LocalBestPSO's default.
+        return _Backend(Star() if topology == "global" else Ring(static=False), VelocityHandler(strategy=VELOCITY),
+                        BoundaryHandler(strategy=BOUNDARY), compute_pbest, create_swarm, Swarm)
 
 
 class PyswarmsPSO:
@@ -75,6 +121,13 @@ class PyswarmsPSO:
         if unknown:
             raise InputError(f"{self.name} options: unknown {unknown[0]!r}, expected some of {sorted(defaults)}")
         self.options = {**defaults, **(options or {})}
+        self._parts: _Backend | None = None
+
+    @property
+    def _pyswarms(self) -> _Backend:
+        if self._parts is None:
+            self._parts = _backend(self.topology)
+        return self._parts
 
     def settings(self) -> dict[str, Any]:
         topology = "Star" if self.topology == "global" else "Ring"
@@ -82,10 +135,9 @@ class PyswarmsPSO:
                 "velocity_clamp": None, "pyswarms_version": _pyswarms_version()}
 
     def initialize(self, problem: Problem, rng: np.random.Generator) -> SwarmState:
-        from pyswarms.backend.generators import create_swarm
-
         n, k, _ = problem.shape
         self._check(problem)
+        create_swarm = self._pyswarms.create_swarm
         with seeded_global_random(rng):
             swarm = create_swarm(n_particles=n, dimensions=2 * k, bounds=_box(problem), options=dict(self.options))
         positions = swarm.position.reshape(problem.shape)
@@ -94,21 +146,19 @@ class PyswarmsPSO:
         return first_state(problem, positions, swarm.velocity, inertia=self.options["w"])
 
     def step(self, problem: Problem, state: SwarmState, rng: np.random.Generator) -> SwarmState:
-        from pyswarms.backend.handlers import BoundaryHandler, VelocityHandler
-        from pyswarms.backend.operators import compute_pbest
-
+        parts = self._pyswarms
         swarm = self._swarm(state)
-        topology = self._topology()
+        topology = parts.topology
         bounds = _box(problem)
         with seeded_global_random(rng):
             # As in their optimize loop: the bests of the evaluated swarm, then velocity and position.
             swarm.best_pos, swarm.best_cost = self._best(topology, swarm)
-            swarm.velocity = topology.compute_velocity(swarm, None, VelocityHandler(strategy=VELOCITY), bounds)
-            swarm.position = topology.compute_position(swarm, bounds, BoundaryHandler(strategy=BOUNDARY))
+            swarm.velocity = topology.compute_velocity(swarm, None, parts.velocity_handler, bounds)
+            swarm.position = topology.compute_position(swarm, bounds, parts.boundary_handler)
         positions = swarm.position.reshape(problem.shape)
         terms = problem.cost(positions)
         swarm.current_cost = terms.total
-        swarm.pbest_pos, swarm.pbest_cost = compute_pbest(swarm)  # eq. (1), which next_state applies too
+        swarm.pbest_pos, swarm.pbest_cost = parts.compute_pbest(swarm)  # eq. (1), which next_state applies too
         state = next_state(problem, state, positions, swarm.velocity, inertia=self.options["w"], terms=terms)
         if not np.array_equal(state.pbest_costs, swarm.pbest_cost):
             raise AssertionError("pyswarms' personal bests and psoviz's disagree")  # a change in pyswarms
@@ -122,11 +172,6 @@ class PyswarmsPSO:
             raise InputError(f"{self.name}: k = {self.options['k']} neighbours needs at least that many particles, "
                              f"got pso.particles = {problem.settings.particles}")
 
-    def _topology(self) -> Any:
-        from pyswarms.backend.topology import Ring, Star
-
-        return Star() if self.topology == "global" else Ring(static=False)
-
     def _best(self, topology: Any, swarm: Any) -> tuple[np.ndarray, float]:
         if self.topology == "global":
             return topology.compute_gbest(swarm)
@@ -134,10 +179,8 @@ class PyswarmsPSO:
 
     def _swarm(self, state: SwarmState) -> Any:
         """pyswarms' Swarm as it stands after evaluating ``state`` (writable copies of its arrays)."""
-        from pyswarms.backend.swarms import Swarm
-
         n = state.particles
-        return Swarm(
+        return self._pyswarms.swarm(
             position=state.positions.reshape(n, -1).copy(), velocity=state.velocities.reshape(n, -1).copy(),
             options=dict(self.options), pbest_pos=state.pbest_positions.reshape(n, -1).copy(),
             pbest_cost=state.pbest_costs.copy(), current_cost=state.costs.copy(),

@@ -20,7 +20,7 @@ def summary(path: Path) -> dict[str, Any]:
     return {
         **{key: raw[key] for key in ("scenario", "seed", "particles", "waypoints", "record_every",
                                      "iterations", "iterations_recorded", "stop_reason", "gbest_cost",
-                                     "optimal_length", "collision_free")},
+                                     "optimal_length", "collision_free", "optimizer", "optimizer_settings")},
         "status": "complete" if raw["complete"] else "interrupted",
         "gbest_length": raw["path_length"],
         "streams": {c["topic"]: c["messages"] for c in raw["channels"]},

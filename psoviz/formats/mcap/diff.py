@@ -19,7 +19,8 @@ and not decoded; the others are decoded by :mod:`psoviz.formats.mcap.decode`
 Compared: ``/psoviz/swarm``, ``/psoviz/gbest``, ``/psoviz/metrics``,
 ``/psoviz/events`` and ``/psoviz/summary``, every field. The Foxglove channels
 (point clouds, scenes) are float32 views of the same data: only their message
-counts are compared. ``/psoviz/run`` is the metadata.
+counts are compared. ``/psoviz/run`` is the metadata, shown, except its optimizer
+and settings, which are compared (a recording without them was psoviz's planner).
 
 ``benchmarks/bench_diff.py``: two 1000 particles x 1000 iterations files
 (0.5 GB each) diff in about 1.4 s when identical and 3.2 s when almost every
@@ -36,7 +37,7 @@ from typing import Any, Iterator
 from ..compare import DEFAULT_ATOL, DEFAULT_RTOL, DiffReport, RecordComparer, metadata_differences
 from ...errors import RecordingError
 from . import schema as S
-from .reader import open_mcap
+from .reader import open_mcap, run_optimizer
 
 __all__ = ["diff_mcap"]
 
@@ -85,12 +86,15 @@ def diff_mcap(a: Path, b: Path, *, rtol: float = DEFAULT_RTOL, atol: float = DEF
     report = DiffReport(str(a), str(b), rtol, atol, strict=strict, kind="mcap")
     with _McapSide(a) as left:
         with _McapSide(b) as right:
-            for key, x, y in metadata_differences(left.run, right.run, skip=("scenario_json",)):
+            optimizer_keys = ("optimizer", "optimizer_settings_json")
+            for key, x, y in metadata_differences(left.run, right.run, skip=("scenario_json", *optimizer_keys)):
                 report.metadata[key] = (x, y)
             for topic in sorted(set(left.channels) | set(right.channels)):
                 report.counts[topic] = (left.counts.get(topic, 0), right.counts.get(topic, 0))
             thinned = _structure_notes(report, left, right)
             comparer = RecordComparer(report)
+            # Unlike the rest of the metadata, another optimizer is another run: a difference.
+            comparer.compare(S.TOPIC_RUN, None, run_optimizer(left.run), run_optimizer(right.run))
             # The psoviz channels carry every number exactly; the Foxglove ones (point clouds,
             # scenes) are float32 views of the same data, checked by their message counts only.
             behaviour = [S.TOPIC_SWARM, S.TOPIC_GBEST, S.TOPIC_METRICS, S.TOPIC_EVENTS, S.TOPIC_SUMMARY]

@@ -189,6 +189,8 @@ class Encoders:
             optimum_length=float(run.optimum.length),
             optimum_method=str(run.optimum.method),
             cost_terms=list(CostTerms.names()),
+            optimizer=str(run.optimizer["name"]),
+            optimizer_settings_json=json.dumps(run.optimizer["settings"], sort_keys=True),
         )
         return message.SerializeToString()
 

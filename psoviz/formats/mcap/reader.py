@@ -21,6 +21,7 @@ one line naming the path.
 
 from __future__ import annotations
 
+import json
 import os
 import struct
 import zlib
@@ -32,7 +33,8 @@ from ..failures import short_reason
 from . import schema as S
 from .decode import ProtoTypes, psoviz_layout
 
-__all__ = ["McapRecording", "Record", "iter_records", "mcap_info", "open_mcap", "read_metadata", "read_run"]
+__all__ = ["McapRecording", "Record", "iter_records", "mcap_info", "open_mcap", "read_metadata", "read_run",
+           "run_optimizer"]
 
 _MAGIC = b"\x89MCAP0\r\n"
 _FOOTER_OPCODE = 0x02
@@ -210,6 +212,7 @@ class McapRecording:
             "path_length": final.get("path_length") if final else None,
             "collision_free": final.get("collision_free") if final else None,
             "optimal_length": run.get("optimum_length"),
+            **run_optimizer(run),
             "versions": {k: run.get(f"{k}_version") for k in ("psoviz", "numpy", "python")},
             "compression": sorted({c.compression or "none" for c in self.summary.chunk_indexes}),
             "chunks": len(self.summary.chunk_indexes),
@@ -253,6 +256,19 @@ def read_metadata(path: str | os.PathLike[str]) -> dict[str, str]:
     """The ``psoviz.run`` metadata: complete, stop_reason, iterations, ... as strings."""
     with McapRecording(path) as recording:
         return recording.metadata()
+
+
+def run_optimizer(run: dict[str, Any]) -> dict[str, Any]:
+    """``optimizer`` and ``optimizer_settings`` of a ``/psoviz/run`` message.
+
+    Recordings from before Run had these fields were all made by psoviz's own planner.
+    """
+    settings = run.get("optimizer_settings_json") or "{}"
+    try:
+        parsed = json.loads(settings)
+    except ValueError:
+        parsed = settings  # shown as written
+    return {"optimizer": run.get("optimizer") or "psoviz", "optimizer_settings": parsed}
 
 
 def mcap_info(path: str | os.PathLike[str]) -> dict[str, Any]:

@@ -312,5 +312,6 @@ def _run_metadata(result: Result, swarm_messages: int) -> dict[str, str]:
         "path_length": _number(summary["path_length"]),
         "collision_free": "true" if summary["collision_free"] else "false",
         "psoviz_version": summary["versions"]["psoviz"],
+        "optimizer": summary["optimizer"]["name"],
     }
     return dict(sorted(data.items()))

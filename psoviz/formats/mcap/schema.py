@@ -61,6 +61,8 @@ PROTO_MESSAGES: dict[str, tuple[tuple[str, int, str], ...]] = {
         ("optimum_length", 20, "double"),  # inf when the goal is unreachable
         ("optimum_method", 21, "string"),
         ("cost_terms", 22, "repeated string"),  # names of Swarm.terms, in order
+        ("optimizer", 23, "string"),  # psoviz.optimizers name, e.g. "psoviz", "paper", "pyswarms-global"
+        ("optimizer_settings_json", 24, "string"),  # its settings() as sorted JSON
     ),
     "Swarm": (
         ("iteration", 1, "uint32"),

@@ -24,7 +24,8 @@ def summary(path: Path) -> dict[str, Any]:
     return {
         **{key: raw[key] for key in ("scenario", "seed", "particles", "waypoints", "record_every",
                                      "iterations", "iterations_recorded", "stop_reason", "gbest_cost",
-                                     "gbest_length", "optimal_length", "collision_free", "status")},
+                                     "gbest_length", "optimal_length", "collision_free", "status",
+                                     "optimizer", "optimizer_settings")},
         "streams": {entity: row["rows"] for entity, row in raw["entities"].items()},
     }
 

@@ -54,6 +54,9 @@ class RrdColumns:
         self.status = self._static(schema.RUN_STATUS)
         if not self.status:
             raise failure(path, f"a Rerun recording, but not a psoviz one (no {schema.RUN_STATUS} status)")
+        # Compared, not only shown: another optimizer is another run (and files without one were psoviz's).
+        self.status.setdefault("optimizer", "psoviz")
+        self.status.setdefault("optimizer_settings", "{}")
         self.metadata: dict[str, Any] = {k: self.status.get(k) for k in METADATA_FIELDS}
         scenario = scenario_document(self._store, path)
         if scenario is not None:

@@ -12,6 +12,7 @@ Example::
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import warnings
@@ -144,6 +145,9 @@ def _status_from(store: Any, path: Path) -> dict[str, Any]:
             values = _column(table, schema.RUN_STATUS, field)
             if values and values[-1]:
                 status[field] = values[-1][0]
+    if status:  # recordings from before runs named their optimizer were psoviz's planner's
+        status.setdefault("optimizer", "psoviz")
+        status.setdefault("optimizer_settings", "{}")
     return status
 
 
@@ -271,6 +275,16 @@ def _entity_rows(path: Path, reader: Any) -> dict[str, dict[str, Any]]:
     return dict(sorted(entities.items()))
 
 
+def _settings(text: str | None) -> Any:
+    """An optimizer's settings from their recorded JSON (None when not recorded; the text if not JSON)."""
+    if text is None:
+        return None
+    try:
+        return json.loads(text)
+    except ValueError:
+        return text
+
+
 def rrd_info(path: str | Path) -> dict[str, Any]:
     """What a psoviz recording holds: run, status, final gbest, entities, size.
 
@@ -308,6 +322,8 @@ def rrd_info(path: str | Path) -> dict[str, Any]:
         "status": state,
         "complete": state == schema.STATUS_COMPLETE,
         "stop_reason": status.get("stop_reason"),
+        "optimizer": status.get("optimizer"),
+        "optimizer_settings": _settings(status.get("optimizer_settings")),
         "iterations": status.get("iterations", last),
         "iterations_recorded": entities.get(schema.SWARM_PATHS, {}).get("rows", 0),
         "gbest_cost": costs[last] if last is not None else None,

@@ -56,10 +56,24 @@ SWARM_BLOCK_BYTES = 32 << 20  # ... and a swarm block holds at most about this m
 _NAMESPACE = uuid.UUID("6f1c2a52-5d1e-4d8e-9a34-2f5b8c0e7a11")  # recording ids of psoviz runs
 
 
-def recording_id(scenario: Any, seed: int) -> str:
-    """A stable id for (scenario, seed): the same run always lands in the same recording."""
-    canonical = json.dumps({"scenario": scenario.to_dict(), "seed": int(seed)}, sort_keys=True)
-    return str(uuid.uuid5(_NAMESPACE, canonical))
+def recording_id(scenario: Any, seed: int, optimizer: dict[str, Any] | None = None) -> str:
+    """A stable id for (scenario, seed, optimizer): the same run always lands in the same recording.
+
+    psoviz's own planner keeps the id it had before runs named their optimizer.
+    """
+    identity: dict[str, Any] = {"scenario": scenario.to_dict(), "seed": int(seed)}
+    if optimizer is not None and optimizer != _DEFAULT_OPTIMIZER:
+        identity["optimizer"] = optimizer
+    return str(uuid.uuid5(_NAMESPACE, json.dumps(identity, sort_keys=True)))
+
+
+_DEFAULT_OPTIMIZER = {"name": "psoviz", "settings": {}}
+
+
+def recording_name(run: RunInfo) -> str:
+    """The name the viewer lists: scenario and seed, and the optimizer when it is not psoviz's."""
+    name = f"{run.scenario.name} seed {run.seed}"
+    return name if run.optimizer["name"] == "psoviz" else f"{name} ({run.optimizer['name']})"
 
 
 def cost_height(costs: np.ndarray, reference_length: float, extent: float) -> np.ndarray:
@@ -225,7 +239,7 @@ class RerunRecorder:
         if self.path is not None:
             sinks.append(rr.FileSink(str(self._create_partial())))
         rec = rr.RecordingStream(
-            APPLICATION_ID, recording_id=recording_id(scenario, run.seed), send_properties=False
+            APPLICATION_ID, recording_id=recording_id(scenario, run.seed, run.optimizer), send_properties=False
         )
         rec.set_log_time_enabled(False)
         rec.set_log_tick_enabled(False)
@@ -239,7 +253,7 @@ class RerunRecorder:
                 sinks.append(rr.GrpcSink(self.connect))
             rec.set_sinks(*sinks, default_blueprint=default_blueprint(scenario, run.optimum.length))
             self._rec = rec
-            rec.send_recording_name(f"{scenario.name} seed {run.seed}")
+            rec.send_recording_name(recording_name(run))
             log_static(rec, run)
             self._log_status(schema.STATUS_INCOMPLETE, None)
             rec.flush()  # static data goes through the batcher: on disk now, in case the process dies
@@ -259,7 +273,7 @@ class RerunRecorder:
         rec = self.given
         rec.send_blueprint(default_blueprint(run.scenario, run.optimum.length), make_active=False, make_default=True)
         self._rec = rec
-        rec.send_recording_name(f"{run.scenario.name} seed {run.seed}")
+        rec.send_recording_name(recording_name(run))
         log_static(rec, run)
         self._log_status(schema.STATUS_INCOMPLETE, None)
         rec.flush()
@@ -412,10 +426,13 @@ class RerunRecorder:
             "waypoints": int(s.pso.waypoints),
             "record_every": int(self.record_every),
             "psoviz_version": run.versions.get("psoviz", ""),
+            "optimizer": str(run.optimizer["name"]),
+            "optimizer_settings": json.dumps(run.optimizer["settings"], sort_keys=True),
         }
         if run.optimum.reachable:
             fields["optimal_length"] = float(run.optimum.length)
-        lines = [f"# {s.name}, seed {run.seed}: {status}"]
+        lines = [f"# {s.name}, seed {run.seed}: {status}",
+                 f"- optimizer: {fields['optimizer']} {fields['optimizer_settings']}"]
         if result is None:
             lines.append("The run is in progress, or its process ended before closing the recording.")
         else:

@@ -43,7 +43,7 @@ RUN_STATUS = f"{RUN}/status"  # TextDocument + AnyValues (RUN_STATUS_FIELDS); re
 RUN_STATUS_FIELDS = (
     "status", "scenario", "seed", "particles", "waypoints", "record_every", "stop_reason",
     "iterations", "iterations_recorded", "gbest_cost", "gbest_length", "optimal_length",
-    "collision_free", "psoviz_version",
+    "collision_free", "psoviz_version", "optimizer", "optimizer_settings",  # the settings as sorted JSON
 )
 STATUS_INCOMPLETE = "incomplete"  # written at open; left so when the process dies
 STATUS_COMPLETE = "complete"
