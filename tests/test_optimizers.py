@@ -10,33 +10,11 @@ import pytest
 import psoviz
 from psoviz import optimizers
 from psoviz.errors import InputError
-from psoviz.optimizers import Problem, first_state, next_state
+from psoviz.optimizers import Problem
 
-from helpers import small_scenario
+from helpers import RandomSearch, small_scenario
 
 BUILT_IN = ("psoviz", "paper", "pyswarms-global", "pyswarms-local")
-
-
-class RandomSearch:
-    """A user's optimizer, written here: each particle jumps to a random point near its personal best."""
-
-    name = "random-search"
-
-    def __init__(self, radius: float = 0.5):
-        self.radius = radius
-
-    def settings(self) -> dict[str, Any]:
-        return {"radius": self.radius}
-
-    def initialize(self, problem: Problem, rng: np.random.Generator) -> psoviz.SwarmState:
-        low, high = problem.bounds[:2], problem.bounds[2:]
-        positions = rng.uniform(low, high, size=problem.shape)
-        return first_state(problem, positions, np.zeros(problem.shape))
-
-    def step(self, problem: Problem, state: psoviz.SwarmState, rng: np.random.Generator) -> psoviz.SwarmState:
-        jump = rng.uniform(-self.radius, self.radius, size=problem.shape)
-        positions = np.clip(state.pbest_positions + jump, problem.bounds[:2], problem.bounds[2:])
-        return next_state(problem, state, positions, positions - state.positions)
 
 
 def test_every_built_in_optimizer_is_registered_and_psoviz_is_the_default() -> None:
