@@ -17,10 +17,11 @@ from psoviz.formats import build_recorders, diff_recordings
 from psoviz.formats.info import recording_info
 from psoviz.formats.mcap import schema as S
 from psoviz.formats.rrd.reader import rrd_info, scalar_series
+from psoviz.optimizers import BUILTIN_NAMES
 
 from helpers import SCENARIOS, RandomSearch, small_scenario
 
-OPTIMIZERS: tuple[Any, ...] = ("psoviz", "paper", "pyswarms-global", "pyswarms-local", RandomSearch(radius=0.4))
+OPTIMIZERS: tuple[Any, ...] = (*BUILTIN_NAMES, RandomSearch(radius=0.4))  # every built-in, and one of the user's
 PARTICLES, ITERATIONS = 12, 10
 
 

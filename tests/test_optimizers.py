@@ -118,3 +118,38 @@ def test_an_optimizer_that_returns_something_else_than_a_swarm_state_is_named() 
 def test_built_in_names_cannot_be_taken() -> None:
     with pytest.raises(InputError, match="'paper' is built in"):
         optimizers.register("paper", RandomSearch)
+
+
+@pytest.mark.parametrize("name, options", [
+    ("global", {"c1": 1.49445, "c2": 1.49445, "w": 0.729}),
+    ("local", {"c1": 1.49445, "c2": 1.49445, "w": 0.729, "k": 5, "p": 2}),
+])
+def test_a_pyswarms_step_is_one_iteration_of_pyswarms_own_optimizer_on_the_same_numbers(
+    name: str, options: dict[str, float], tmp_path, monkeypatch
+) -> None:
+    import pyswarms
+
+    from psoviz.optimizers.pyswarms_backend import _NO_LOGGING
+
+    monkeypatch.chdir(tmp_path)  # where pyswarms' reporter would put its report.log
+    monkeypatch.setenv("LOG_CFG", str(_NO_LOGGING))
+    scenario = small_scenario(15, 1)
+    states: list[psoviz.SwarmState] = []
+    psoviz.plan(scenario, seed=9, optimizer=f"pyswarms-{name}", observers=[states.append])
+    # The numbers psoviz seeds numpy's global generator with before initialize and before the step:
+    draws = np.random.default_rng(9)
+    first, second = int(draws.integers(0, 2**32)), int(draws.integers(0, 2**32))
+    k = scenario.pso.waypoints
+    box = scenario.free_box()
+    bounds = (np.tile(box[:2], k), np.tile(box[2:], k))
+    kind = pyswarms.single.GlobalBestPSO if name == "global" else pyswarms.single.LocalBestPSO
+    theirs = kind(n_particles=15, dimensions=2 * k, options=dict(options), bounds=bounds)
+    np.random.seed(first)
+    theirs.reset()  # its constructor makes the swarm twice (base class and subclass): once more, from `first`
+    assert np.array_equal(theirs.swarm.position.reshape(15, k, 2), states[0].positions)
+    np.random.seed(second)
+    cost = psoviz.cost.make_cost(scenario)
+    # One iteration of their loop: evaluate, bests, then move (the move is psoviz's iteration 1).
+    theirs.optimize(lambda x: cost(x.reshape(len(x), k, 2)).total, iters=1, verbose=False)
+    assert np.array_equal(theirs.swarm.position.reshape(15, k, 2), states[1].positions)
+    assert np.array_equal(theirs.swarm.velocity.reshape(15, k, 2), states[1].velocities)
