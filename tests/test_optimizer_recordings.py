@@ -16,7 +16,7 @@ from psoviz.cli import main
 from psoviz.formats import build_recorders, diff_recordings
 from psoviz.formats.info import recording_info
 from psoviz.formats.mcap import schema as S
-from psoviz.formats.rrd.reader import rrd_info, scalar_series
+from psoviz.formats.rrd.reader import recorded_optimizer, rrd_info, scalar_series
 from psoviz.optimizers import BUILTIN_NAMES
 
 from helpers import SCENARIOS, RandomSearch, small_scenario
@@ -74,6 +74,7 @@ def test_rerun_s_reader_reads_the_run_and_its_series(recorded) -> None:
     out, result, optimizer = recorded
     info = rrd_info(out / "run.rrd")
     assert info["psoviz"] and info["optimizer"] == name_of(optimizer) and info["iterations_recorded"] == ITERATIONS + 1
+    assert recorded_optimizer(out / "run.rrd") == result.optimizer  # the recording property the viewer lists
     rho = scalar_series(out / "run.rrd", "rho")
     assert sorted(rho) == list(range(ITERATIONS + 1))
     # psoviz's GCPSO radius where there is one; NaN (no radius) for the others

@@ -153,3 +153,18 @@ def test_a_pyswarms_step_is_one_iteration_of_pyswarms_own_optimizer_on_the_same_
     theirs.optimize(lambda x: cost(x.reshape(len(x), k, 2)).total, iters=1, verbose=False)
     assert np.array_equal(theirs.swarm.position.reshape(15, k, 2), states[1].positions)
     assert np.array_equal(theirs.swarm.velocity.reshape(15, k, 2), states[1].velocities)
+
+
+def test_pyswarms_options_are_checked_by_name_and_against_the_swarm(tmp_path) -> None:
+    from psoviz.optimizers import PyswarmsPSO
+
+    with pytest.raises(InputError, match=r"pyswarms-global options: unknown 'k', expected some of \['c1', 'c2', 'w'\]"):
+        PyswarmsPSO("global", options={"k": 3})
+    with pytest.raises(InputError, match="expected 'global' or 'local', got 'ring'"):
+        PyswarmsPSO("ring")
+    tuned = psoviz.plan(small_scenario(8, 3), optimizer=PyswarmsPSO("local", options={"k": 3, "w": 0.6}))
+    assert tuned.optimizer["settings"]["k"] == 3 and tuned.final_state.inertia == 0.6
+    with pytest.raises(InputError, match="k = 5 neighbours needs at least that many particles, got pso.particles = 3"):
+        psoviz.run_scenario(small_scenario(3, 3), optimizer="pyswarms-local",
+                            recording=psoviz.RecordingOptions(out_dir=tmp_path))
+    assert not list(tmp_path.iterdir())  # the files it had begun are gone

@@ -31,6 +31,7 @@ __all__ = [
     "checked_framing",
     "gbest_cost_series",
     "recorded_iterations",
+    "recorded_optimizer",
     "rrd_info",
     "open_rrd",
     "rrd_scenario",
@@ -168,6 +169,22 @@ def run_status(path: str | Path) -> dict[str, Any]:
     """The static ``run/status`` values (``schema.RUN_STATUS_FIELDS``); empty for a non-psoviz file."""
     path = Path(path)
     return _status_from(_store(path, f"/{schema.RUN_STATUS}"), path)
+
+
+def recorded_optimizer(path: str | Path) -> dict[str, Any] | None:
+    """The recording property ``optimizer`` as ``{"name": ..., "settings": {...}}``; None when not recorded."""
+    path = Path(path)
+    entity = f"__properties/{schema.OPTIMIZER_PROPERTY}"
+    table = _table(_store(path, f"/{entity}"), path, None, f"/{entity}")
+
+    def column(field: str) -> list[Any] | None:  # properties' columns are named property:NAME:FIELD
+        name = f"property:{schema.OPTIMIZER_PROPERTY}:{field}"
+        return table.column(name).to_pylist() if table is not None and name in table.column_names else None
+
+    names, settings = column("name"), column("settings")
+    if not names or not names[-1]:
+        return None
+    return {"name": names[-1][0], "settings": _settings(settings[-1][0] if settings and settings[-1] else None)}
 
 
 def scalar_series(path: str | Path, metric: str) -> dict[int, float]:

@@ -70,6 +70,15 @@ def recording_id(scenario: Any, seed: int, optimizer: dict[str, Any] | None = No
 _DEFAULT_OPTIMIZER = {"name": "psoviz", "settings": {}}
 
 
+def send_identity(rec: Any, run: RunInfo) -> None:
+    """The recording's name and its ``optimizer`` property (name, settings as JSON), which the viewer lists."""
+    import rerun as rr
+
+    rec.send_recording_name(recording_name(run))
+    rec.send_property(schema.OPTIMIZER_PROPERTY, rr.AnyValues(
+        name=str(run.optimizer["name"]), settings=json.dumps(run.optimizer["settings"], sort_keys=True)))
+
+
 def recording_name(run: RunInfo) -> str:
     """The name the viewer lists: scenario and seed, and the optimizer when it is not psoviz's."""
     name = f"{run.scenario.name} seed {run.seed}"
@@ -253,7 +262,7 @@ class RerunRecorder:
                 sinks.append(rr.GrpcSink(self.connect))
             rec.set_sinks(*sinks, default_blueprint=default_blueprint(scenario, run.optimum.length))
             self._rec = rec
-            rec.send_recording_name(recording_name(run))
+            send_identity(rec, run)
             log_static(rec, run)
             self._log_status(schema.STATUS_INCOMPLETE, None)
             rec.flush()  # static data goes through the batcher: on disk now, in case the process dies
@@ -273,7 +282,7 @@ class RerunRecorder:
         rec = self.given
         rec.send_blueprint(default_blueprint(run.scenario, run.optimum.length), make_active=False, make_default=True)
         self._rec = rec
-        rec.send_recording_name(recording_name(run))
+        send_identity(rec, run)
         log_static(rec, run)
         self._log_status(schema.STATUS_INCOMPLETE, None)
         rec.flush()

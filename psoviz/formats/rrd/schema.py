@@ -45,6 +45,8 @@ RUN_STATUS_FIELDS = (
     "iterations", "iterations_recorded", "gbest_cost", "gbest_length", "optimal_length",
     "collision_free", "psoviz_version", "optimizer", "optimizer_settings",  # the settings as sorted JSON
 )
+# A recording property (rec.send_property: entity /__properties/optimizer): name and settings (JSON).
+OPTIMIZER_PROPERTY = "optimizer"
 STATUS_INCOMPLETE = "incomplete"  # written at open; left so when the process dies
 STATUS_COMPLETE = "complete"
 STATUS_INTERRUPTED = "interrupted"  # Ctrl-C: the file holds the iterations run so far
