@@ -19,7 +19,7 @@ from ._version import __version__
 from .cost import SwarmCost, make_cost
 from .errors import InputError, PsovizError, RecordingError
 from .interrupts import HeldInterrupts, signals_deferred
-from .optimizers import describe, resolve
+from .optimizers import default_description, describe, resolve
 from .optimizers.base import Optimizer, Problem, iteration_limit
 from .geometry import CONTACT_TOLERANCE, path_clearance, path_collision_length, path_smoothness, polyline_length
 from .reference import Optimum, optimum_for
@@ -57,7 +57,7 @@ class RunInfo:
     cost: SwarmCost  # turns particle positions into the paths they stand for
     versions: dict[str, str]
     # {"name": ..., "settings": {...}}: which optimizer ran (psoviz.optimizers.describe)
-    optimizer: dict[str, Any] = field(default_factory=lambda: {"name": "psoviz", "settings": {}})
+    optimizer: dict[str, Any] = field(default_factory=default_description)
 
 
 @dataclass(frozen=True)
@@ -80,7 +80,7 @@ class Result:
     seconds: float  # wall time: reported, never recorded
     final_state: pso.SwarmState
     first_feasible_iteration: int | None  # when the global best first became collision-free
-    optimizer: dict[str, Any] = field(default_factory=lambda: {"name": "psoviz", "settings": {}})
+    optimizer: dict[str, Any] = field(default_factory=default_description)
 
     @property
     def interrupted(self) -> bool:

@@ -29,9 +29,9 @@ def name_of(optimizer: Any) -> str:
     return optimizer if isinstance(optimizer, str) else optimizer.name
 
 
-def record(out: Path, optimizer: Any, seed: int = 0) -> psoviz.Result:
+def record(out: Path, optimizer: Any, seed: int = 0, rrd: bool = True) -> psoviz.Result:
     return psoviz.plan(small_scenario(PARTICLES, ITERATIONS), seed=seed, optimizer=optimizer,
-                       observers=build_recorders(out, "run"))
+                       observers=build_recorders(out, "run", rrd=rrd))
 
 
 @pytest.fixture(scope="module", params=OPTIMIZERS, ids=name_of)
@@ -83,25 +83,36 @@ def test_rerun_s_reader_reads_the_run_and_its_series(recorded) -> None:
 
 @pytest.mark.parametrize("optimizer", OPTIMIZERS, ids=name_of)
 def test_the_same_seed_writes_byte_identical_mcap_files(tmp_path: Path, optimizer: Any) -> None:
-    record(tmp_path / "a", optimizer, seed=7)
-    record(tmp_path / "b", optimizer, seed=7)
+    record(tmp_path / "a", optimizer, seed=7, rrd=False)
+    record(tmp_path / "b", optimizer, seed=7, rrd=False)
     assert (tmp_path / "a" / "run.mcap").read_bytes() == (tmp_path / "b" / "run.mcap").read_bytes()
 
 
+@pytest.fixture(scope="module")
+def three_runs(tmp_path_factory) -> Path:
+    """psoviz twice and pyswarms-global once, seed 0, both files each."""
+    out = tmp_path_factory.mktemp("diff")
+    for folder, optimizer in (("psoviz", "psoviz"), ("again", "psoviz"), ("pyswarms", "pyswarms-global")):
+        record(out / folder, optimizer)
+    return out
+
+
 @pytest.mark.parametrize("kind", ("mcap", "rrd"))
-def test_diff_counts_another_optimizer_as_a_difference(tmp_path: Path, kind: str) -> None:
-    record(tmp_path / "psoviz", "psoviz")
-    record(tmp_path / "again", "psoviz")
-    record(tmp_path / "paper", "paper")
-    assert diff_recordings(tmp_path / "psoviz" / f"run.{kind}", tmp_path / "again" / f"run.{kind}").equal
-    report = diff_recordings(tmp_path / "psoviz" / f"run.{kind}", tmp_path / "paper" / f"run.{kind}")
+def test_diff_counts_another_optimizer_as_a_difference(three_runs: Path, kind: str) -> None:
+    assert diff_recordings(three_runs / "psoviz" / f"run.{kind}", three_runs / "again" / f"run.{kind}").equal
+    report = diff_recordings(three_runs / "psoviz" / f"run.{kind}", three_runs / "pyswarms" / f"run.{kind}")
     assert not report.equal and "optimizer" in report.text()
 
 
-def test_a_non_default_optimizer_gets_its_own_rerun_recording_id(tmp_path: Path) -> None:
-    record(tmp_path / "psoviz", "psoviz")
-    record(tmp_path / "paper", "paper")
-    ids = {rrd_info(tmp_path / name / "run.rrd")["recording_id"] for name in ("psoviz", "paper")}
+@pytest.mark.parametrize("kind", ("mcap", "rrd"))
+def test_two_recordings_of_one_run_diff_exactly_equal_a_nan_radius_included(recorded, tmp_path: Path, kind: str) -> None:
+    out, _, optimizer = recorded
+    record(tmp_path, optimizer)
+    assert diff_recordings(out / f"run.{kind}", tmp_path / f"run.{kind}", rtol=0, atol=0).equal
+
+
+def test_a_non_default_optimizer_gets_its_own_rerun_recording_id(three_runs: Path) -> None:
+    ids = {rrd_info(three_runs / name / "run.rrd")["recording_id"] for name in ("psoviz", "again", "pyswarms")}
     assert len(ids) == 2
 
 

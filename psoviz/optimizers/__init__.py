@@ -11,7 +11,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from .registry import BUILTIN_NAMES, DEFAULT, describe, names, register, resolve
+from .registry import BUILTIN_NAMES, DEFAULT, default_description, describe, names, register, resolve
 
 _LAZY = {
     "Optimizer": "base", "Problem": "base", "iteration_limit": "base",
@@ -19,7 +19,7 @@ _LAZY = {
     "PsovizPSO": "native", "PaperPSO": "native", "PyswarmsPSO": "pyswarms_backend",
 }
 
-__all__ = ["BUILTIN_NAMES", "DEFAULT", "describe", "names", "register", "resolve", *sorted(_LAZY)]
+__all__ = ["BUILTIN_NAMES", "DEFAULT", "default_description", "describe", "names", "register", "resolve", *sorted(_LAZY)]
 
 
 def __getattr__(name: str) -> Any:

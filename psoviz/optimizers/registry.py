@@ -17,7 +17,7 @@ from typing import Any, Callable
 from ..errors import InputError
 from ..text import shown
 
-__all__ = ["BUILTIN_NAMES", "DEFAULT", "describe", "names", "register", "resolve"]
+__all__ = ["BUILTIN_NAMES", "DEFAULT", "default_description", "describe", "names", "register", "resolve"]
 
 DEFAULT = "psoviz"
 # name -> (module of psoviz.optimizers, factory in it, its arguments)
@@ -69,6 +69,11 @@ def resolve(optimizer: Any = None, where: str = "optimizer") -> Any:
             raise InputError(f"{where}: expected one of {', '.join(names())}, got {shown(optimizer)}")
         return _checked(made, f"{where} {optimizer!r}")
     return _checked(optimizer, where)
+
+
+def default_description() -> dict[str, Any]:
+    """:func:`describe` of the default optimizer, psoviz's planner (its settings are the scenario's)."""
+    return {"name": DEFAULT, "settings": {}}
 
 
 def describe(optimizer: Any) -> dict[str, Any]:

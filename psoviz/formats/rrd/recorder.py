@@ -31,6 +31,7 @@ import numpy as np
 from ...errors import InputError, RecordingError
 from ...events import Level
 from ...outputs import PartialFile
+from ...optimizers.registry import default_description
 from ...rerun_binary import has_display, rerun_command
 from ..failures import first_line
 from ..lifecycle import CommitGroup, RecordedIterations, whole_number, write_failure
@@ -62,12 +63,10 @@ def recording_id(scenario: Any, seed: int, optimizer: dict[str, Any] | None = No
     psoviz's own planner keeps the id it had before runs named their optimizer.
     """
     identity: dict[str, Any] = {"scenario": scenario.to_dict(), "seed": int(seed)}
-    if optimizer is not None and optimizer != _DEFAULT_OPTIMIZER:
+    if optimizer is not None and optimizer != default_description():
         identity["optimizer"] = optimizer
     return str(uuid.uuid5(_NAMESPACE, json.dumps(identity, sort_keys=True)))
 
-
-_DEFAULT_OPTIMIZER = {"name": "psoviz", "settings": {}}
 
 
 def send_identity(rec: Any, run: RunInfo) -> None:
@@ -82,7 +81,7 @@ def send_identity(rec: Any, run: RunInfo) -> None:
 def recording_name(run: RunInfo) -> str:
     """The name the viewer lists: scenario and seed, and the optimizer when it is not psoviz's."""
     name = f"{run.scenario.name} seed {run.seed}"
-    return name if run.optimizer["name"] == "psoviz" else f"{name} ({run.optimizer['name']})"
+    return name if run.optimizer == default_description() else f"{name} ({run.optimizer['name']})"
 
 
 def cost_height(costs: np.ndarray, reference_length: float, extent: float) -> np.ndarray:
