@@ -12,7 +12,7 @@ from psoviz import optimizers
 from psoviz.errors import InputError
 from psoviz.optimizers import Problem
 
-from helpers import RandomSearch, small_scenario
+from helpers import ROOT, RandomSearch, small_scenario
 
 BUILT_IN = ("psoviz", "paper", "pyswarms-global", "pyswarms-local")
 
@@ -168,3 +168,24 @@ def test_pyswarms_options_are_checked_by_name_and_against_the_swarm(tmp_path) ->
         psoviz.run_scenario(small_scenario(3, 3), optimizer="pyswarms-local",
                             recording=psoviz.RecordingOptions(out_dir=tmp_path))
     assert not list(tmp_path.iterdir())  # the files it had begun are gone
+
+
+def test_the_example_of_an_own_optimizer_plans_and_records(tmp_path, capsys) -> None:
+    import runpy
+
+    example = runpy.run_path(str(ROOT / "examples" / "own_optimizer.py"))
+    result = example["main"](tmp_path)
+    assert result.optimizer["name"] == "constant-inertia-pso" and result.iterations == 80
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["three_obstacles.mcap", "three_obstacles.rrd"]
+    assert "constant-inertia-pso: path" in capsys.readouterr().out
+
+
+def test_the_registry_loads_no_optimizer_and_psoviz_s_own_runs_never_import_pyswarms() -> None:
+    import subprocess
+    import sys
+
+    code = ("import sys, psoviz.optimizers; assert 'numpy' not in sys.modules; "
+            "psoviz.plan(psoviz.load_scenario(sys.argv[1]).with_pso(iterations=2), optimizer='paper'); "
+            "assert 'pyswarms' not in sys.modules")
+    subprocess.run([sys.executable, "-c", code, str(ROOT / "scenarios" / "no_obstacle.yaml")], check=True,
+                   capture_output=True, timeout=120)
