@@ -189,3 +189,17 @@ def test_the_registry_loads_no_optimizer_and_psoviz_s_own_runs_never_import_pysw
             "assert 'pyswarms' not in sys.modules")
     subprocess.run([sys.executable, "-c", code, str(ROOT / "scenarios" / "no_obstacle.yaml")], check=True,
                    capture_output=True, timeout=120)
+
+
+@pytest.mark.parametrize("move, message", [
+    (lambda x: x[:, :3], r"positions: expected \(particles, waypoints, 2\) = \(4, 8, 2\), got shape \(4, 3, 2\)"),
+    (lambda x: np.full_like(x, np.nan), "positions: expected finite numbers, got 64 NaN or inf"),
+])
+def test_a_user_optimizer_s_bad_swarm_is_one_line_naming_what_is_wrong(move: Any, message: str) -> None:
+    class Wild(RandomSearch):
+        def step(self, problem: Problem, state: psoviz.SwarmState, rng: np.random.Generator) -> psoviz.SwarmState:
+            x = move(np.array(state.positions))
+            return optimizers.next_state(problem, state, x, np.zeros(problem.shape) if x.size == 64 else x)
+
+    with pytest.raises(InputError, match=message):
+        psoviz.plan(small_scenario(4, 2), optimizer=Wild())

@@ -48,7 +48,7 @@ class Problem:
     cost: SwarmCost  # positions (n, K, 2) -> cost terms; psoviz's cost for the scenario's mode
     bounds: np.ndarray  # (4,) xmin, ymin, xmax, ymax: where waypoints may be (the free box)
     seed_positions: np.ndarray | None = None  # (m, K, 2) particles to start from (``init: expert``)
-    _limits: dict[tuple[int, ...], SwarmLimits] = field(default_factory=dict, repr=False)
+    _limits: dict[tuple[PSOSettings, tuple[int, ...]], SwarmLimits] = field(default_factory=dict, repr=False)
 
     @property
     def settings(self) -> PSOSettings:
@@ -69,9 +69,10 @@ class Problem:
 
     def limits(self, settings: PSOSettings, shape: tuple[int, ...]) -> SwarmLimits:
         """psoviz's velocity and position clamps for ``shape``, built once per run."""
-        if shape not in self._limits:
-            self._limits[shape] = SwarmLimits.of(settings, self.bounds, shape)
-        return self._limits[shape]
+        key = (settings, tuple(shape))
+        if key not in self._limits:
+            self._limits[key] = SwarmLimits.of(settings, self.bounds, shape)
+        return self._limits[key]
 
 
 @runtime_checkable

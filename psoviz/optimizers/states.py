@@ -11,9 +11,12 @@ better), the global best is the best personal best (the first particle on a tie)
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..cost.base import CostTerms
+from ..errors import InputError
 from ..events import Event, EventKind
 from ..pso import SwarmState
 from .base import Problem
@@ -71,9 +74,14 @@ def next_state(
 
 
 def _checked(problem: Problem, positions: np.ndarray, velocities: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Both as float arrays of the problem's shape; an optimizer's mistake is said, not recorded."""
-    positions = np.array(positions, dtype=float).reshape(problem.shape)
-    velocities = np.array(velocities, dtype=float).reshape(problem.shape)
-    if not np.isfinite(positions).all():
-        raise ValueError("the optimizer moved particles to non-finite positions")
-    return positions, velocities
+    """Both as float arrays of the problem's shape; an optimizer's mistake is said in one line, not recorded."""
+    arrays = []
+    for name, values in (("positions", positions), ("velocities", velocities)):
+        array = np.array(values, dtype=float)
+        if array.size != math.prod(problem.shape):
+            raise InputError(f"{name}: expected (particles, waypoints, 2) = {problem.shape}, got shape {array.shape}")
+        array = array.reshape(problem.shape)
+        if not np.isfinite(array).all():
+            raise InputError(f"{name}: expected finite numbers, got {np.count_nonzero(~np.isfinite(array))} NaN or inf")
+        arrays.append(array)
+    return arrays[0], arrays[1]
