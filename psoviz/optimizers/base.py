@@ -28,7 +28,7 @@ positions and velocities for optimizers that have no GCPSO radius or sub-swarms.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -48,7 +48,9 @@ class Problem:
     cost: SwarmCost  # positions (n, K, 2) -> cost terms; psoviz's cost for the scenario's mode
     bounds: np.ndarray  # (4,) xmin, ymin, xmax, ymax: where waypoints may be (the free box)
     seed_positions: np.ndarray | None = None  # (m, K, 2) particles to start from (``init: expert``)
-    _limits: dict[tuple[PSOSettings, tuple[int, ...]], SwarmLimits] = field(default_factory=dict, repr=False)
+    # Per-run constants, built on first use: settings with changes, clamps per swarm shape.
+    _settings: dict[tuple[tuple[str, Any], ...], PSOSettings] = field(default_factory=dict, repr=False)
+    _limits: dict[tuple[int, ...], tuple[PSOSettings, SwarmLimits]] = field(default_factory=dict, repr=False)
 
     @property
     def settings(self) -> PSOSettings:
@@ -67,12 +69,20 @@ class Problem:
         """A swarm's positions: (particles, waypoints, 2)."""
         return (self.settings.particles, self.settings.waypoints, 2)
 
+    def settings_with(self, changes: tuple[tuple[str, Any], ...]) -> PSOSettings:
+        """The scenario's PSO settings with ``changes`` ((name, value) pairs), built and checked once per run."""
+        if not changes:
+            return self.settings
+        if changes not in self._settings:
+            self._settings[changes] = replace(self.settings, **dict(changes))
+        return self._settings[changes]
+
     def limits(self, settings: PSOSettings, shape: tuple[int, ...]) -> SwarmLimits:
-        """psoviz's velocity and position clamps for ``shape``, built once per run."""
-        key = (settings, tuple(shape))
-        if key not in self._limits:
-            self._limits[key] = SwarmLimits.of(settings, self.bounds, shape)
-        return self._limits[key]
+        """psoviz's velocity and position clamps of ``settings`` for ``shape``, built once per run."""
+        cached = self._limits.get(shape)
+        if cached is None or cached[0] is not settings:
+            cached = self._limits[shape] = (settings, SwarmLimits.of(settings, self.bounds, shape))
+        return cached[1]
 
 
 @runtime_checkable

@@ -13,8 +13,6 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -31,16 +29,14 @@ class PsovizPSO:
 
     name = "psoviz"
 
+    OVERRIDES: tuple[tuple[str, Any], ...] = ()  # PSO settings this optimizer replaces in the scenario's
+
     def settings(self) -> dict[str, Any]:
         """Nothing beyond the scenario's ``pso`` section, which is recorded with every run."""
-        return {}
-
-    def overrides(self) -> dict[str, Any]:
-        """PSO settings this optimizer replaces in the scenario's."""
-        return {}
+        return dict(self.OVERRIDES)
 
     def _settings(self, problem: Problem) -> PSOSettings:
-        return _with(problem.settings, tuple(sorted(self.overrides().items())))
+        return problem.settings_with(self.OVERRIDES)
 
     def initialize(self, problem: Problem, rng: np.random.Generator) -> pso.SwarmState:
         return pso.initialize(self._settings(problem), problem.cost, problem.bounds, problem.start, problem.goal, rng,
@@ -59,16 +55,4 @@ class PaperPSO(PsovizPSO):
     """The paper's single gbest swarm with eq. (5) (GCPSO), no sub-swarms."""
 
     name = "paper"
-
-    def settings(self) -> dict[str, Any]:
-        """The scenario's ``pso`` settings with these replaced."""
-        return self.overrides()
-
-    def overrides(self) -> dict[str, Any]:
-        return {"subswarms": 1, "gcpso": True}
-
-
-@lru_cache(maxsize=16)
-def _with(settings: PSOSettings, changes: tuple[tuple[str, Any], ...]) -> PSOSettings:
-    """``settings`` with ``changes``, built (and checked) once per run rather than at every step."""
-    return replace(settings, **dict(changes)) if changes else settings
+    OVERRIDES = (("subswarms", 1), ("gcpso", True))  # recorded as its settings: the scenario's, these replaced
