@@ -203,3 +203,24 @@ def test_a_user_optimizer_s_bad_swarm_is_one_line_naming_what_is_wrong(move: Any
 
     with pytest.raises(InputError, match=message):
         psoviz.plan(small_scenario(4, 2), optimizer=Wild())
+
+
+def test_ctrl_c_inside_a_pyswarms_step_ends_the_run_and_still_restores_np_random(monkeypatch) -> None:
+    from pyswarms.backend.topology import Star
+
+    moves = {"count": 0}
+    original = Star.compute_position
+
+    def interrupted_third_move(self, *args, **kwargs):  # Ctrl-C while pyswarms holds numpy's global generator
+        moves["count"] += 1
+        if moves["count"] == 3:
+            raise KeyboardInterrupt
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(Star, "compute_position", interrupted_third_move)
+    np.random.seed(99)
+    expected = np.random.random(2)
+    np.random.seed(99)
+    result = psoviz.plan(small_scenario(8, 10), optimizer="pyswarms-global")
+    assert result.interrupted and result.iterations == 2
+    assert np.array_equal(np.random.random(2), expected)
