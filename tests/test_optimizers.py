@@ -17,6 +17,19 @@ from helpers import ROOT, RandomSearch, small_scenario
 BUILT_IN = ("psoviz", "paper", "pyswarms-global", "pyswarms-local")
 
 
+@pytest.fixture
+def quiet_pyswarms(tmp_path, monkeypatch) -> None:
+    """For a test that uses pyswarms itself: its logging configured to change nothing, as psoviz does.
+
+    Importing pyswarms, or making one of its objects, otherwise adds handlers to the root logger
+    and writes report.log into the working directory.
+    """
+    from psoviz.optimizers.pyswarms_backend import QUIET_LOGGING_CONFIG
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("LOG_CFG", str(QUIET_LOGGING_CONFIG))
+
+
 def test_every_built_in_optimizer_is_registered_and_psoviz_is_the_default() -> None:
     assert optimizers.names()[:4] == BUILT_IN and optimizers.DEFAULT == "psoviz"
     assert psoviz.plan(small_scenario(6, 3)).optimizer == {"name": "psoviz", "settings": {}}
@@ -125,14 +138,10 @@ def test_built_in_names_cannot_be_taken() -> None:
     ("local", {"c1": 1.49445, "c2": 1.49445, "w": 0.729, "k": 5, "p": 2}),
 ])
 def test_a_pyswarms_step_is_one_iteration_of_pyswarms_own_optimizer_on_the_same_numbers(
-    name: str, options: dict[str, float], tmp_path, monkeypatch
+    name: str, options: dict[str, float], quiet_pyswarms: None
 ) -> None:
     import pyswarms
 
-    from psoviz.optimizers.pyswarms_backend import _NO_LOGGING
-
-    monkeypatch.chdir(tmp_path)  # where pyswarms' reporter would put its report.log
-    monkeypatch.setenv("LOG_CFG", str(_NO_LOGGING))
     scenario = small_scenario(15, 1)
     states: list[psoviz.SwarmState] = []
     psoviz.plan(scenario, seed=9, optimizer=f"pyswarms-{name}", observers=[states.append])
@@ -205,7 +214,7 @@ def test_a_user_optimizer_s_bad_swarm_is_one_line_naming_what_is_wrong(move: Any
         psoviz.plan(small_scenario(4, 2), optimizer=Wild())
 
 
-def test_ctrl_c_inside_a_pyswarms_step_ends_the_run_and_still_restores_np_random(monkeypatch) -> None:
+def test_ctrl_c_inside_a_pyswarms_step_ends_the_run_and_still_restores_np_random(quiet_pyswarms, monkeypatch) -> None:
     from pyswarms.backend.topology import Star
 
     moves = {"count": 0}
@@ -224,3 +233,16 @@ def test_ctrl_c_inside_a_pyswarms_step_ends_the_run_and_still_restores_np_random
     result = psoviz.plan(small_scenario(8, 10), optimizer="pyswarms-global")
     assert result.interrupted and result.iterations == 2
     assert np.array_equal(np.random.random(2), expected)
+
+
+def test_pyswarms_through_psoviz_leaves_logging_alone_and_writes_no_report_log(tmp_path) -> None:
+    import subprocess
+    import sys
+
+    code = ("import logging, os, sys, psoviz; root = logging.getLogger(); before = (list(root.handlers), root.level); "
+            "psoviz.plan(psoviz.load_scenario(sys.argv[1]).with_pso(particles=6, iterations=3), "
+            "optimizer='pyswarms-local'); "
+            "assert (list(root.handlers), root.level) == before, root.handlers; "
+            "assert 'LOG_CFG' not in os.environ; assert os.listdir('.') == [], os.listdir('.')")
+    subprocess.run([sys.executable, "-c", code, str(ROOT / "scenarios" / "no_obstacle.yaml")], check=True,
+                   capture_output=True, timeout=120, cwd=tmp_path)

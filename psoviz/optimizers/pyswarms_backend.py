@@ -45,7 +45,7 @@ DEFAULT_OPTIONS = {"c1": 1.49445, "c2": 1.49445, "w": 0.729}
 DEFAULT_NEIGHBOURS = {"k": 5, "p": 2}  # LocalBestPSO: 5 nearest (the particle itself included), Euclidean
 BOUNDARY = "periodic"  # GlobalBestPSO's and LocalBestPSO's default boundary handler
 VELOCITY = "unmodified"  # and velocity handler (no clamp)
-_NO_LOGGING = Path(__file__).with_name("pyswarms_logging.yaml")
+QUIET_LOGGING_CONFIG = Path(__file__).with_name("pyswarms_logging.yaml")  # pyswarms LOG_CFG that changes nothing
 
 
 def require_pyswarms(name: str) -> None:
@@ -69,7 +69,7 @@ def seeded_global_random(rng: np.random.Generator) -> Iterator[None]:
 def _logging_left_alone() -> Iterator[None]:
     """pyswarms' objects made with its LOG_CFG naming a configuration that changes nothing."""
     saved = os.environ.get("LOG_CFG")
-    os.environ["LOG_CFG"] = str(_NO_LOGGING)
+    os.environ["LOG_CFG"] = str(QUIET_LOGGING_CONFIG)
     try:
         yield
     finally:
