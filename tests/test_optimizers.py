@@ -10,33 +10,24 @@ import pytest
 import psoviz
 from psoviz import optimizers
 from psoviz.errors import InputError
-from psoviz.optimizers import Problem, first_state, next_state
+from psoviz.optimizers import Problem
 
-from helpers import small_scenario
+from helpers import ROOT, RandomSearch, small_scenario
 
 BUILT_IN = ("psoviz", "paper", "pyswarms-global", "pyswarms-local")
 
 
-class RandomSearch:
-    """A user's optimizer, written here: each particle jumps to a random point near its personal best."""
+@pytest.fixture
+def quiet_pyswarms(tmp_path, monkeypatch) -> None:
+    """For a test that uses pyswarms itself: its logging configured to change nothing, as psoviz does.
 
-    name = "random-search"
+    Importing pyswarms, or making one of its objects, otherwise adds handlers to the root logger
+    and writes report.log into the working directory.
+    """
+    from psoviz.optimizers.pyswarms_backend import QUIET_LOGGING_CONFIG
 
-    def __init__(self, radius: float = 0.5):
-        self.radius = radius
-
-    def settings(self) -> dict[str, Any]:
-        return {"radius": self.radius}
-
-    def initialize(self, problem: Problem, rng: np.random.Generator) -> psoviz.SwarmState:
-        low, high = problem.bounds[:2], problem.bounds[2:]
-        positions = rng.uniform(low, high, size=problem.shape)
-        return first_state(problem, positions, np.zeros(problem.shape))
-
-    def step(self, problem: Problem, state: psoviz.SwarmState, rng: np.random.Generator) -> psoviz.SwarmState:
-        jump = rng.uniform(-self.radius, self.radius, size=problem.shape)
-        positions = np.clip(state.pbest_positions + jump, problem.bounds[:2], problem.bounds[2:])
-        return next_state(problem, state, positions, positions - state.positions)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("LOG_CFG", str(QUIET_LOGGING_CONFIG))
 
 
 def test_every_built_in_optimizer_is_registered_and_psoviz_is_the_default() -> None:
@@ -140,3 +131,118 @@ def test_an_optimizer_that_returns_something_else_than_a_swarm_state_is_named() 
 def test_built_in_names_cannot_be_taken() -> None:
     with pytest.raises(InputError, match="'paper' is built in"):
         optimizers.register("paper", RandomSearch)
+
+
+@pytest.mark.parametrize("name, options", [
+    ("global", {"c1": 1.49445, "c2": 1.49445, "w": 0.729}),
+    ("local", {"c1": 1.49445, "c2": 1.49445, "w": 0.729, "k": 5, "p": 2}),
+])
+def test_a_pyswarms_step_is_one_iteration_of_pyswarms_own_optimizer_on_the_same_numbers(
+    name: str, options: dict[str, float], quiet_pyswarms: None
+) -> None:
+    import pyswarms
+
+    scenario = small_scenario(15, 1)
+    states: list[psoviz.SwarmState] = []
+    psoviz.plan(scenario, seed=9, optimizer=f"pyswarms-{name}", observers=[states.append])
+    # The numbers psoviz seeds numpy's global generator with before initialize and before the step:
+    draws = np.random.default_rng(9)
+    first, second = int(draws.integers(0, 2**32)), int(draws.integers(0, 2**32))
+    k = scenario.pso.waypoints
+    box = scenario.free_box()
+    bounds = (np.tile(box[:2], k), np.tile(box[2:], k))
+    kind = pyswarms.single.GlobalBestPSO if name == "global" else pyswarms.single.LocalBestPSO
+    theirs = kind(n_particles=15, dimensions=2 * k, options=dict(options), bounds=bounds)
+    np.random.seed(first)
+    theirs.reset()  # its constructor makes the swarm twice (base class and subclass): once more, from `first`
+    assert np.array_equal(theirs.swarm.position.reshape(15, k, 2), states[0].positions)
+    np.random.seed(second)
+    cost = psoviz.cost.make_cost(scenario)
+    # One iteration of their loop: evaluate, bests, then move (the move is psoviz's iteration 1).
+    theirs.optimize(lambda x: cost(x.reshape(len(x), k, 2)).total, iters=1, verbose=False)
+    assert np.array_equal(theirs.swarm.position.reshape(15, k, 2), states[1].positions)
+    assert np.array_equal(theirs.swarm.velocity.reshape(15, k, 2), states[1].velocities)
+
+
+def test_pyswarms_options_are_checked_by_name_and_against_the_swarm(tmp_path) -> None:
+    from psoviz.optimizers import PyswarmsPSO
+
+    with pytest.raises(InputError, match=r"pyswarms-global options: unknown 'k', expected some of \['c1', 'c2', 'w'\]"):
+        PyswarmsPSO("global", options={"k": 3})
+    with pytest.raises(InputError, match="expected 'global' or 'local', got 'ring'"):
+        PyswarmsPSO("ring")
+    tuned = psoviz.plan(small_scenario(8, 3), optimizer=PyswarmsPSO("local", options={"k": 3, "w": 0.6}))
+    assert tuned.optimizer["settings"]["k"] == 3 and tuned.final_state.inertia == 0.6
+    with pytest.raises(InputError, match="k = 5 neighbours needs at least that many particles, got pso.particles = 3"):
+        psoviz.run_scenario(small_scenario(3, 3), optimizer="pyswarms-local",
+                            recording=psoviz.RecordingOptions(out_dir=tmp_path))
+    assert not list(tmp_path.iterdir())  # the files it had begun are gone
+
+
+def test_the_example_of_an_own_optimizer_plans_and_records(tmp_path, capsys) -> None:
+    import runpy
+
+    example = runpy.run_path(str(ROOT / "examples" / "own_optimizer.py"))
+    result = example["main"](tmp_path)
+    assert result.optimizer["name"] == "constant-inertia-pso" and result.iterations == 80
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["three_obstacles.mcap", "three_obstacles.rrd"]
+    assert "constant-inertia-pso: path" in capsys.readouterr().out
+
+
+def test_the_registry_loads_no_optimizer_and_psoviz_s_own_runs_never_import_pyswarms() -> None:
+    import subprocess
+    import sys
+
+    code = ("import sys, psoviz.optimizers; assert 'numpy' not in sys.modules; "
+            "psoviz.plan(psoviz.load_scenario(sys.argv[1]).with_pso(iterations=2), optimizer='paper'); "
+            "assert 'pyswarms' not in sys.modules")
+    subprocess.run([sys.executable, "-c", code, str(ROOT / "scenarios" / "no_obstacle.yaml")], check=True,
+                   capture_output=True, timeout=120)
+
+
+@pytest.mark.parametrize("move, message", [
+    (lambda x: x[:, :3], r"positions: expected \(particles, waypoints, 2\) = \(4, 8, 2\), got shape \(4, 3, 2\)"),
+    (lambda x: np.full_like(x, np.nan), "positions: expected finite numbers, got 64 NaN or inf"),
+])
+def test_a_user_optimizer_s_bad_swarm_is_one_line_naming_what_is_wrong(move: Any, message: str) -> None:
+    class Wild(RandomSearch):
+        def step(self, problem: Problem, state: psoviz.SwarmState, rng: np.random.Generator) -> psoviz.SwarmState:
+            x = move(np.array(state.positions))
+            return optimizers.next_state(problem, state, x, np.zeros(problem.shape) if x.size == 64 else x)
+
+    with pytest.raises(InputError, match=message):
+        psoviz.plan(small_scenario(4, 2), optimizer=Wild())
+
+
+def test_ctrl_c_inside_a_pyswarms_step_ends_the_run_and_still_restores_np_random(quiet_pyswarms, monkeypatch) -> None:
+    from pyswarms.backend.topology import Star
+
+    moves = {"count": 0}
+    original = Star.compute_position
+
+    def interrupted_third_move(self, *args, **kwargs):  # Ctrl-C while pyswarms holds numpy's global generator
+        moves["count"] += 1
+        if moves["count"] == 3:
+            raise KeyboardInterrupt
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(Star, "compute_position", interrupted_third_move)
+    np.random.seed(99)
+    expected = np.random.random(2)
+    np.random.seed(99)
+    result = psoviz.plan(small_scenario(8, 10), optimizer="pyswarms-global")
+    assert result.interrupted and result.iterations == 2
+    assert np.array_equal(np.random.random(2), expected)
+
+
+def test_pyswarms_through_psoviz_leaves_logging_alone_and_writes_no_report_log(tmp_path) -> None:
+    import subprocess
+    import sys
+
+    code = ("import logging, os, sys, psoviz; root = logging.getLogger(); before = (list(root.handlers), root.level); "
+            "psoviz.plan(psoviz.load_scenario(sys.argv[1]).with_pso(particles=6, iterations=3), "
+            "optimizer='pyswarms-local'); "
+            "assert (list(root.handlers), root.level) == before, root.handlers; "
+            "assert 'LOG_CFG' not in os.environ; assert os.listdir('.') == [], os.listdir('.')")
+    subprocess.run([sys.executable, "-c", code, str(ROOT / "scenarios" / "no_obstacle.yaml")], check=True,
+                   capture_output=True, timeout=120, cwd=tmp_path)

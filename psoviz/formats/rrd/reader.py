@@ -12,6 +12,7 @@ Example::
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import warnings
@@ -30,6 +31,7 @@ __all__ = [
     "checked_framing",
     "gbest_cost_series",
     "recorded_iterations",
+    "recorded_optimizer",
     "rrd_info",
     "open_rrd",
     "rrd_scenario",
@@ -144,6 +146,9 @@ def _status_from(store: Any, path: Path) -> dict[str, Any]:
             values = _column(table, schema.RUN_STATUS, field)
             if values and values[-1]:
                 status[field] = values[-1][0]
+    if status:  # recordings from before runs named their optimizer were psoviz's planner's
+        status.setdefault("optimizer", "psoviz")
+        status.setdefault("optimizer_settings", "{}")
     return status
 
 
@@ -164,6 +169,22 @@ def run_status(path: str | Path) -> dict[str, Any]:
     """The static ``run/status`` values (``schema.RUN_STATUS_FIELDS``); empty for a non-psoviz file."""
     path = Path(path)
     return _status_from(_store(path, f"/{schema.RUN_STATUS}"), path)
+
+
+def recorded_optimizer(path: str | Path) -> dict[str, Any] | None:
+    """The recording property ``optimizer`` as ``{"name": ..., "settings": {...}}``; None when not recorded."""
+    path = Path(path)
+    entity = f"__properties/{schema.OPTIMIZER_PROPERTY}"
+    table = _table(_store(path, f"/{entity}"), path, None, f"/{entity}")
+
+    def column(field: str) -> list[Any] | None:  # properties' columns are named property:NAME:FIELD
+        name = f"property:{schema.OPTIMIZER_PROPERTY}:{field}"
+        return table.column(name).to_pylist() if table is not None and name in table.column_names else None
+
+    names, settings = column("name"), column("settings")
+    if not names or not names[-1]:
+        return None
+    return {"name": names[-1][0], "settings": _settings(settings[-1][0] if settings and settings[-1] else None)}
 
 
 def scalar_series(path: str | Path, metric: str) -> dict[int, float]:
@@ -271,6 +292,16 @@ def _entity_rows(path: Path, reader: Any) -> dict[str, dict[str, Any]]:
     return dict(sorted(entities.items()))
 
 
+def _settings(text: str | None) -> Any:
+    """An optimizer's settings from their recorded JSON (None when not recorded; the text if not JSON)."""
+    if text is None:
+        return None
+    try:
+        return json.loads(text)
+    except ValueError:
+        return text
+
+
 def rrd_info(path: str | Path) -> dict[str, Any]:
     """What a psoviz recording holds: run, status, final gbest, entities, size.
 
@@ -308,6 +339,8 @@ def rrd_info(path: str | Path) -> dict[str, Any]:
         "status": state,
         "complete": state == schema.STATUS_COMPLETE,
         "stop_reason": status.get("stop_reason"),
+        "optimizer": status.get("optimizer"),
+        "optimizer_settings": _settings(status.get("optimizer_settings")),
         "iterations": status.get("iterations", last),
         "iterations_recorded": entities.get(schema.SWARM_PATHS, {}).get("rows", 0),
         "gbest_cost": costs[last] if last is not None else None,
