@@ -27,9 +27,10 @@ marked incomplete. A recorder that cannot write (a full disk) ends it at once, i
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping
 
 from .cost import make_cost
 from .errors import InputError, PsovizError, RecordingError
@@ -40,10 +41,12 @@ from .pso import SwarmState, mark_stopped
 from .reference import optimum_for
 from .scenario import Scenario
 from .scenario_yaml import load_scenario
-from .text import printable
+from .text import printable, shown
 from .user_states import UserSwarm
 
-__all__ = ["DEFAULT_STOP_REASON", "Recording"]
+__all__ = ["DEFAULT_STOP_REASON", "OWN_LOOP", "Recording"]
+
+OWN_LOOP = "own-loop"  # the optimizer a recorded loop is named by default: not one psoviz can run
 
 DEFAULT_STOP_REASON = "loop ended"  # the stop reason of a recording closed without one
 _SUFFIXES = (".rrd", ".mcap")
@@ -56,14 +59,18 @@ class Recording:
     goal come from it, its particle and waypoint counts from the first :meth:`log`. ``seed``:
     recorded as the run's seed (default: the scenario's), so identical runs make identical files.
     ``record_every``: the whole swarm every Nth iteration (first and last always), as ``psoviz run``.
+    ``optimizer``, ``optimizer_settings``: the name and parameters (JSON data) the recordings give
+    your loop, where psoviz's own runs name theirs (``psoviz info``, ``psoviz diff`` compare them).
     """
 
     def __init__(self, scenario: Scenario | str | Path, path: str | Path, *, rrd: bool = True,
-                 mcap: bool = True, seed: int | None = None, record_every: int = 1):
+                 mcap: bool = True, seed: int | None = None, record_every: int = 1,
+                 optimizer: str = OWN_LOOP, optimizer_settings: Mapping[str, Any] | None = None):
         self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
         if seed is not None:
             self.scenario = self.scenario.with_pso(seed=seed)
         self.path = _recording_path(path)
+        self.optimizer = _optimizer_description(optimizer, optimizer_settings)
         if not (rrd or mcap):
             raise InputError("Recording: rrd and mcap are both off: nothing to record")
         from .formats import build_recorders  # the formats' SDKs load only when something records
@@ -147,7 +154,7 @@ class Recording:
         scenario = self.scenario.with_pso(particles=n, waypoints=k)
         # The cost of the resolved scenario, for the recorders' paths: the same as the swarm's.
         self._run = RunInfo(scenario=scenario, seed=scenario.pso.seed, optimum=optimum_for(scenario),
-                            cost=self._swarm.cost, versions=versions())
+                            cost=self._swarm.cost, versions=versions(), optimizer=self.optimizer)
         for sink in self._sinks:
             _call(sink, "open", self._run)
 
@@ -211,3 +218,14 @@ def _call(sink: Any, stage: str, argument: Any) -> None:
         raise
     except Exception as exc:
         raise RecordingError(f"{type(sink).__name__}.{stage} failed: {exc}") from exc
+
+
+def _optimizer_description(name: Any, settings: Mapping[str, Any] | None) -> dict[str, Any]:
+    if not isinstance(name, str) or not name.strip():
+        raise InputError(f"Recording: optimizer: expected a non-empty name, got {shown(name)}")
+    settings = dict(settings or {})
+    try:
+        json.dumps(settings, sort_keys=True)
+    except (TypeError, ValueError):
+        raise InputError(f"Recording: optimizer_settings: expected JSON data, got {shown(settings)}") from None
+    return {"name": name, "settings": settings}

@@ -31,6 +31,8 @@ from . import pso
 from .cost import make_cost
 from .errors import InputError, RecordingError
 from .events import EventKind
+from .optimizers import describe, resolve
+from .optimizers.base import Optimizer, Problem
 from .planner import Observer, Result, plan, versions
 from .run import RunOutcome
 from .scenario import Obstacle, PSOSettings, Scenario
@@ -68,12 +70,13 @@ class Parent:
     last_iteration: int  # the last iteration recorded (an interrupted run's included)
     complete: bool
     recorded_versions: dict[str, str]
+    optimizer: str = "psoviz"  # the recorded optimizer's name, one psoviz.optimizers resolves
 
     @classmethod
     def open(cls, path: str | os.PathLike[str]) -> "Parent":
         """Read and check a psoviz MCAP recording for resuming; a one-line RecordingError otherwise."""
         from .formats.mcap import schema as S
-        from .formats.mcap.reader import open_mcap
+        from .formats.mcap.reader import open_mcap, run_optimizer
 
         path = Path(path)
         if path.suffix.lower() != ".mcap":
@@ -89,9 +92,16 @@ class Parent:
             if final is None:
                 raise RecordingError(f"{path}: the recording has no {S.TOPIC_SUMMARY} message: it was not finished")
             complete = recording.metadata().get("complete") == "true" and bool(final.get("complete"))
+        optimizer = run_optimizer(run)
+        _check_optimizer(path, optimizer["optimizer"], optimizer["optimizer_settings"])
         return cls(path, _scenario(run.get("scenario") or {}, path.name), int(run.get("record_every") or 1),
                    int(final["iteration"]), complete,
-                   {k: str(run.get(f"{k}_version", "")) for k in ("psoviz", "numpy", "python")})
+                   {k: str(run.get(f"{k}_version", "")) for k in ("psoviz", "numpy", "python")},
+                   optimizer["optimizer"])
+
+    def driver(self) -> Optimizer:
+        """The optimizer that made the recording, which continues it."""
+        return resolve(self.optimizer)
 
     def check_iteration(self, at: int) -> None:
         if isinstance(at, bool) or not isinstance(at, int) or not 0 <= at <= self.last_iteration:
@@ -115,6 +125,20 @@ class Parent:
         changed = {f.name: getattr(scenario.pso, f.name) for f in fields(PSOSettings)
                    if getattr(scenario.pso, f.name) != getattr(self.scenario.pso, f.name)}
         return scenario, changed
+
+
+def _check_optimizer(path: Path, name: str, settings: Any) -> None:
+    """Refuse a recording whose optimizer psoviz cannot make again exactly as it ran."""
+    try:
+        known = describe(resolve(name))
+    except InputError:
+        raise RecordingError(
+            f"{path}: recorded by optimizer {shown(name)}, which psoviz cannot continue: a run resumes with "
+            f"an optimizer psoviz knows (psoviz.optimizers.names(), or one registered with "
+            f"psoviz.optimizers.register)") from None
+    if known["settings"] != settings:
+        raise RecordingError(f"{path}: recorded by optimizer {name!r} with settings {shown(settings)}, but "
+                             f"{name!r} here has {shown(known['settings'])}: it would not continue the same run")
 
 
 def _scenario(data: Mapping[str, Any], source: str) -> Scenario:
@@ -163,9 +187,9 @@ def recorded_states(parent: Parent, at: int, rho: float | None = None) -> Iterat
     from .formats.mcap.reader import open_mcap
     from .formats.mcap.state import restore_state
 
-    settings = parent.scenario.pso
-    cost, bounds = make_cost(parent.scenario), parent.scenario.free_box()
-    rng, limits, state = np.random.default_rng(), None, None
+    driver = parent.driver()
+    problem = Problem(scenario=parent.scenario, cost=make_cost(parent.scenario), bounds=parent.scenario.free_box())
+    rng, state = np.random.default_rng(), None
     with open_mcap(parent.path) as recording:
         records = recording.records([S.TOPIC_SWARM, S.TOPIC_GBEST, S.TOPIC_STATE])
         for iteration, group in groupby(records, key=lambda record: record.iteration):
@@ -183,10 +207,9 @@ def recorded_states(parent: Parent, at: int, rho: float | None = None) -> Iterat
             elif state is None:
                 raise RecordingError(f"{parent.path}: the recording does not start with a recorded swarm")
             else:
-                limits = limits or pso.SwarmLimits.of(settings, bounds, state.positions.shape)
-                state = pso.step(state, settings, cost, bounds, rng, limits)
+                state = driver.step(problem, state, rng)
             if iteration == at:
-                state = _unmarked(state, rho, bounds)
+                state = _unmarked(state, rho, problem.bounds)
             yield state, rng.bit_generator.state
     if state is None or state.iteration != at:
         raise RecordingError(f"{parent.path}: the recording ends before iteration {at}")
@@ -221,7 +244,8 @@ def resume(
 def _continue(parent: Parent, at: int, scenario: Scenario, changed: Mapping[str, Any],
               observers: Iterable[Any]) -> Result:
     rho = scenario.pso.rho if "rho" in changed else None
-    return plan(scenario, observers=observers, resume_from=recorded_states(parent, at, rho))
+    return plan(scenario, observers=observers, optimizer=parent.driver(),
+                resume_from=recorded_states(parent, at, rho))
 
 
 def resume_run(

@@ -283,3 +283,16 @@ def test_a_cells_mode_world_is_recorded_with_its_own_cost(tmp_path):
         hand_written_pso(scenario, 0, rec.log, iterations=5)
     assert rec.result.scenario.pso.mode == "cells" and mcap_info(rec.files[1])["mode"] == "cells"
     assert invoke("info", rec.files[0]).exit_code == 0
+
+
+def test_the_recordings_name_the_loop_and_its_settings(tmp_path: Path) -> None:
+    from psoviz.formats.mcap.reader import open_mcap, run_optimizer
+
+    scenario = psoviz.load_scenario(SCENARIOS / "three_obstacles.yaml")
+    with psoviz.Recording(scenario, tmp_path / "mine", rrd=False, optimizer="lab-pso",
+                          optimizer_settings={"w": 0.7}) as recording:
+        recording.log(iteration=0, positions=np.full((3, scenario.pso.waypoints, 2), 4.0))
+    with open_mcap(tmp_path / "mine.mcap") as mcap:
+        assert run_optimizer(mcap.run()) == {"optimizer": "lab-pso", "optimizer_settings": {"w": 0.7}}
+    with pytest.raises(InputError, match="optimizer_settings: expected JSON data"):
+        psoviz.Recording(scenario, tmp_path / "bad", optimizer_settings={"w": object()})

@@ -18,6 +18,7 @@ from psoviz.formats import diff_recordings
 from psoviz.formats.mcap import schema as S
 from psoviz.formats.mcap.reader import open_mcap
 from psoviz.formats.mcap.recorder import McapRecorder
+from psoviz.errors import RecordingError
 from psoviz.resumption import FIXED_SETTINGS, MID_RUN_SETTINGS, resume_run
 from psoviz.validation import pso_keys
 
@@ -252,3 +253,30 @@ def test_the_resumed_rerun_recording_is_the_parent_s_too(tmp_path) -> None:
     rrd = next(p for p in outcome.recordings if p.suffix == ".rrd")
     report = diff_recordings(parent.with_suffix(".rrd"), rrd)
     assert report.equal, report.text()
+
+
+def test_a_loop_recorded_by_the_user_is_refused_naming_its_optimizer(tmp_path: Path) -> None:
+    # psoviz cannot make a user's own loop step again, so it cannot continue one.
+    scenario = small_scenario(4, 3)
+    with psoviz.Recording(scenario, tmp_path / "mine", rrd=False) as recording:
+        positions = np.full((4, scenario.pso.waypoints, 2), 2.0)
+        for iteration in range(3):
+            recording.log(iteration=iteration, positions=positions + 0.1 * iteration)
+    with pytest.raises(RecordingError, match="recorded by optimizer 'own-loop', which psoviz cannot continue"):
+        psoviz.resume(tmp_path / "mine.mcap", at=1)
+
+
+@pytest.mark.parametrize("optimizer", ["paper", "pyswarms-global", "pyswarms-local"])
+def test_a_run_resumes_with_the_optimizer_that_recorded_it(tmp_path: Path, optimizer: str) -> None:
+    # The paper's optimizer runs one swarm whatever the scenario's subswarms say: continued by
+    # psoviz's own step, the resumed run would split into islands and differ; pyswarms' steps
+    # draw from the run's generator too, so they continue bit for bit.
+    from psoviz.formats import build_recorders
+
+    scenario = small_scenario(12, 20, subswarms=3)
+    parent = psoviz.plan(scenario, optimizer=optimizer, observers=build_recorders(tmp_path, "parent", rrd=False))
+    resumed = psoviz.resume(tmp_path / "parent.mcap", at=5,
+                            observers=build_recorders(tmp_path, "resumed", rrd=False))
+    assert resumed.optimizer["name"] == optimizer
+    assert resumed.path_length == parent.path_length
+    _same_run(tmp_path / "parent.mcap", tmp_path / "resumed.mcap")
