@@ -285,7 +285,7 @@ def test_a_cells_mode_world_is_recorded_with_its_own_cost(tmp_path):
     assert invoke("info", rec.files[0]).exit_code == 0
 
 
-def test_the_recordings_name_the_loop_and_its_settings(tmp_path: Path) -> None:
+def test_the_recordings_name_the_loop_and_its_settings(tmp_path) -> None:
     from psoviz.formats.mcap.reader import open_mcap, run_optimizer
 
     scenario = psoviz.load_scenario(SCENARIOS / "three_obstacles.yaml")
