@@ -14,7 +14,11 @@ each particle to its own island's best, so islands settle in different ways
 around the obstacles. Then they merge into the paper's single gbest swarm
 (event ``"merge: ..."``); with ``merge_share`` the particles of the other
 islands adopt the global best as their personal best, so the whole swarm
-refines the winning path. The global best is always the best of all particles.
+refines the winning path, and GCPSO's radius rho starts again from its initial value.
+The global best is always the best of all particles. During the island phase, every
+``restart_every`` iterations an island whose best path still collides starts again from
+fresh random paths (event ``"restart: ..."``), so five particles that fell into a dead end
+do not stay there while the other islands settle.
 
 Usage::
 
@@ -48,7 +52,8 @@ __all__ = ["SwarmLimits", "SwarmState", "initialize", "mark_stopped", "step", "s
 # Initialization, not tuned per scenario (see _random_paths):
 ONE_VIA_SHARE = 0.5  # share of particles detouring through one via point; the others through two
 WAYPOINT_JITTER = 0.5  # spacing jitter of waypoints along a detour, in units of the even spacing
-INITIAL_SPEED = 0.1  # initial velocities are uniform within this fraction of v_max
+INITIAL_SPEED = 0.1
+LOCAL_VIA_SHARE = 0.5  # share of particles whose via points are drawn near the start-goal line (see _via_points)  # initial velocities are uniform within this fraction of v_max
 
 
 def _frozen(array: np.ndarray) -> np.ndarray:
@@ -196,16 +201,38 @@ def _leaders(pbest_costs: np.ndarray, count: int) -> np.ndarray:
     return pbest_costs.reshape(rows, count).argmin(axis=0) * count + np.arange(count)
 
 
+def _via_points(
+    n: int, start: np.ndarray, goal: np.ndarray, bounds: np.ndarray, rng: np.random.Generator
+) -> np.ndarray:
+    """Two via points per particle ``(n, 2, 2)``: uniform in the world, or near the start-goal line.
+
+    A share of the particles draw theirs in a square around the midpoint of start and goal whose
+    half-side is log-uniform between a quarter of their distance and the world's diagonal, cut to
+    the world: detours of every size, so that a start and goal close together in a big world
+    (short detours) get as many candidates as a detour across the world.
+    """
+    lower, upper = bounds[:2], bounds[2:]
+    vias = rng.uniform(lower, upper, size=(n, 2, 2))
+    local = rng.random(n) < LOCAL_VIA_SHARE
+    middle = (start + goal) / 2.0
+    widest = float(np.hypot(*_extent(bounds)))
+    narrowest = min(max(0.25 * float(np.hypot(*(goal - start))), 1e-3 * widest), widest)
+    half = np.exp(rng.uniform(np.log(narrowest), np.log(widest), size=(n, 1, 1)))
+    low, high = np.maximum(middle - half, lower), np.minimum(middle + half, upper)
+    nearby = low + rng.random((n, 2, 2)) * (high - low)
+    return np.where(local[:, None, None], nearby, vias)
+
+
 def _random_paths(
     settings: PSOSettings, start: np.ndarray, goal: np.ndarray, bounds: np.ndarray, rng: np.random.Generator
 ) -> np.ndarray:
-    """Waypoints spread along start -> via points -> goal, via points uniform in the world.
+    """Waypoints spread along start -> via points -> goal, via points from :func:`_via_points`.
 
     No planner is involved: each particle is a random detour, one or two via
     points, so the swarm starts spread over every way around the obstacles.
     """
     n, k = settings.particles, settings.waypoints
-    vias = rng.uniform(bounds[:2], bounds[2:], size=(n, 2, 2))
+    vias = _via_points(n, start, goal, bounds, rng)
     one_via = rng.random(n) < ONE_VIA_SHARE
     vias[one_via, 1] = vias[one_via, 0]
     corners = np.concatenate(
@@ -224,6 +251,14 @@ def _random_paths(
     return leg_start + t[..., None] * (leg_end - leg_start)
 
 
+def _initial_velocities(
+    shape: tuple[int, ...], settings: PSOSettings, bounds: np.ndarray, rng: np.random.Generator
+) -> np.ndarray:
+    """Uniform within ``INITIAL_SPEED`` of v_max, per coordinate."""
+    v_max = settings.velocity_clamp * _extent(bounds)
+    return rng.uniform(-1.0, 1.0, size=shape) * v_max * INITIAL_SPEED
+
+
 def initialize(
     settings: PSOSettings,
     cost: SwarmCost,
@@ -237,8 +272,7 @@ def initialize(
     positions = _random_paths(settings, np.asarray(start, float), np.asarray(goal, float), bounds, rng)
     if seed_positions is not None:
         positions[: len(seed_positions)] = seed_positions
-    v_max = settings.velocity_clamp * _extent(bounds)
-    velocities = rng.uniform(-1.0, 1.0, size=positions.shape) * v_max * INITIAL_SPEED
+    velocities = _initial_velocities(positions.shape, settings, bounds, rng)
     terms = cost(positions)
     costs = terms.total
     gbest = int(np.argmin(costs))
@@ -271,10 +305,19 @@ def step(
     omega = settings.inertia(state.iteration)
     subswarms = int(state.subswarm.max()) + 1
     positions, velocities = move(state, settings, omega, limits, rng, subswarms)
+    restarted = _stuck_islands(state, settings, subswarms)
+    if restarted is not None:
+        positions, velocities = _restart(restarted, positions, velocities, settings, cost, bounds, rng)
+        # Forgotten personal bests: eq. (1) takes the fresh position whatever its cost.
+        state = replace(state, pbest_costs=np.where(restarted, np.inf, state.pbest_costs))
     terms = cost(positions)
     costs = terms.total
     bests = personal_bests(state, positions, terms, costs)
     successes, failures, events = _leader_record(state, bests)
+    if restarted is not None:
+        islands = len(np.unique(state.subswarm[restarted]))
+        events.append(Event(EventKind.RESTART,
+                            f"restart: {islands} sub-swarms without a collision-free path start again from fresh paths"))
     rho, rho_events = gcpso_radius(state.rho, successes, failures, settings)
     stall = 0 if state.gbest_cost - float(bests.costs[bests.leader]) > settings.epsilon else state.stall + 1
     subswarm = state.subswarm
@@ -283,6 +326,9 @@ def step(
         bests, merge_events = merge_subswarms(bests, subswarm, subswarms, settings.merge_share)
         events += merge_events
         subswarm, stall = np.zeros_like(subswarm), 0
+        # The islands' perturbations have usually shrunk rho to nothing (failures halve it,
+        # GCPSO's eq. 5 on one particle of 100); the merged swarm refines with the initial radius.
+        rho = settings.rho * float(_extent(bounds).max())
     if stall == settings.patience:
         events.append(Event(
             EventKind.STAGNATION, f"stagnation: no improvement above {settings.epsilon:g} for {stall} iterations"))
@@ -293,6 +339,36 @@ def step(
         gbest_index=bests.leader, inertia=omega, rho=rho, successes=successes, failures=failures,
         stall=stall, events=tuple(events), subswarm=subswarm,
     )
+
+
+def _stuck_islands(state: SwarmState, settings: PSOSettings, subswarms: int) -> np.ndarray | None:
+    """The particles of islands restarted this step ``(n,)``, or None.
+
+    Every ``restart_every`` iterations of the island phase, an island whose best is still not
+    collision-free starts again from fresh random paths, forgetting its personal bests: the
+    island holding the global best never does.
+    """
+    every = settings.restart_every
+    if not every or subswarms == 1 or (state.iteration + 1) % every:
+        return None
+    leaders = _leaders(state.pbest_costs, subswarms)
+    stuck = ~state.pbest_collision_free[leaders]
+    stuck[state.subswarm[state.gbest_index]] = False
+    if not stuck.any():
+        return None
+    return stuck[state.subswarm]
+
+
+def _restart(
+    restarted: np.ndarray, positions: np.ndarray, velocities: np.ndarray, settings: PSOSettings,
+    cost: SwarmCost, bounds: np.ndarray, rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``positions`` and ``velocities`` with the ``restarted`` particles drawn afresh, as :func:`initialize` draws them."""
+    ends = cost.paths(positions[:1])[0, [0, -1]]  # start and goal, as the cost joins them
+    fresh = _random_paths(settings, ends[0], ends[1], bounds, rng)
+    speeds = _initial_velocities(positions.shape, settings, bounds, rng)
+    chosen = restarted[:, None, None]
+    return np.where(chosen, fresh, positions), np.where(chosen, speeds, velocities)
 
 
 def move(

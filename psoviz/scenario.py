@@ -57,7 +57,9 @@ class PSOSettings:
     iterations: int = setting(300, "count")  # iteration limit
     waypoints: int = setting(8, "count")  # K intermediate waypoints per particle
     inertia_start: float = setting(0.9, "inertia", key="inertia")  # omega at the first iteration
-    inertia_end: float = setting(0.4, "inertia", key="inertia")  # omega at the iteration limit (linear decrease)
+    # omega at the iteration limit (linear decrease). 0.3, not 0.4: with the wider initialization the
+    # finish needs to contract further (60 seeds, median gap three_obstacles 0.060 % at 0.4, 0.051 % at 0.3)
+    inertia_end: float = setting(0.3, "inertia", key="inertia")
     c1: float = setting(1.49445, "number", minimum=0)  # cognitive coefficient
     c2: float = setting(1.49445, "number", minimum=0)  # social coefficient
     gcpso: bool = setting(True, "bool")  # perturb the global-best particle, eq. (5)
@@ -76,6 +78,9 @@ class PSOSettings:
     subswarms: int = setting(20, "count")  # S (at most one per particle), 1 = the paper's single gbest swarm throughout
     merge_fraction: float = setting(0.4, "fraction")  # fraction of the iteration limit run as sub-swarms
     merge_share: bool = setting(True, "bool")  # at the merge, particles outside gbest's sub-swarm take gbest as pbest
+    # An island still without a collision-free path after each restart_every iterations starts again
+    # from fresh random paths (never the island holding the global best); 0: never.
+    restart_every: int = setting(30, "count", minimum=0)
     mode: str = setting("continuous", "choice", choices=MODES)  # "continuous" waypoints or paper's "cells"
     init: str = setting("random", "choice", choices=INITIALIZATIONS)  # "random" or "expert" (seeded by the exact optimum)
     seed: int = setting(0, "count", minimum=0, maximum=2**63 - 1)

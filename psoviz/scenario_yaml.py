@@ -68,7 +68,7 @@ def apply_overrides(data: Any, assignments: Sequence[str], source: str) -> Any:
     """``data`` with ``KEY=VALUE`` assignments applied, before validation (so they are checked as the file is).
 
     KEY is a field's path as error messages name it (``pso.c1``, ``robot.clearance``,
-    ``obstacles[2].size``); VALUE is YAML (``1.7``, ``[1, 2]``, ``{start: 0.9, end: 0.4}``).
+    ``obstacles[2].size``); VALUE is YAML (``1.7``, ``[1, 2]``, ``{start: 0.9, end: 0.3}``).
     """
     for assignment in assignments:
         key, equals, text = assignment.partition("=")

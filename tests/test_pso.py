@@ -12,6 +12,7 @@ from dataclasses import replace
 
 from psoviz import load_scenario, parse_scenario, plan, pso
 from psoviz.cost import PathCost
+from psoviz.events import EventKind
 from psoviz.geometry import CONTACT_TOLERANCE, path_collision_length
 
 from helpers import SCENARIOS
@@ -33,6 +34,7 @@ def scenarios(draw):
             "iterations": draw(st.integers(1, 25)),
             "waypoints": draw(st.integers(1, 6)),
             "gcpso": draw(st.booleans()),
+            "restart_every": draw(st.integers(0, 8)),
             "seed": draw(st.integers(0, 2**31)),
         },
     })
@@ -46,16 +48,22 @@ def run_states(scenario, **kwargs):
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(scenarios())
-def test_personal_bests_never_get_worse_and_the_global_best_is_the_best_of_them(scenario):
+def test_personal_bests_never_get_worse_but_by_a_restart_and_the_global_best_is_the_best_of_them(scenario):
     _, states = run_states(scenario)
+    restarted = False
     for before, after in zip(states, states[1:]):
-        assert np.all(after.pbest_costs <= before.pbest_costs)
+        worse = after.pbest_costs > before.pbest_costs
+        if worse.any():  # only a restarted island forgets: its pbests are its fresh positions
+            assert any(e.kind is EventKind.RESTART for e in after.events)
+            assert np.array_equal(after.pbest_positions[worse], after.positions[worse])
+            restarted = True
         assert after.gbest_cost <= before.gbest_cost
     for state in states:
         assert state.gbest_cost == state.pbest_costs.min()
-        # a personal best is no worse than the best position the particle has visited
-        visited_best = np.minimum.accumulate([s.costs for s in states[: state.iteration + 1]], axis=0)[-1]
-        assert np.all(state.pbest_costs <= visited_best)
+        if not restarted:
+            # a personal best is no worse than the best position the particle has visited
+            visited_best = np.minimum.accumulate([s.costs for s in states[: state.iteration + 1]], axis=0)[-1]
+            assert np.all(state.pbest_costs <= visited_best)
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
