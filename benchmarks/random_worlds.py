@@ -156,6 +156,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=3, help="planner seeds per world")
     parser.add_argument("--sets", type=int, nargs="+", default=[TUNING, HELD_OUT], metavar="WORLD_SEED")
     args = parser.parse_args()
+    print(f"psoviz {psoviz.__version__} from {psoviz.__file__}")
     for world_seed in args.sets:
         first = PLANNER_SEEDS.get(world_seed, (0,))[0]
         seeds = tuple(range(first, first + args.seeds))
