@@ -346,7 +346,9 @@ def _stuck_islands(state: SwarmState, settings: PSOSettings, subswarms: int) -> 
 
     Every ``restart_every`` iterations of the island phase, an island whose best is still not
     collision-free starts again from fresh random paths, forgetting its personal bests: the
-    island holding the global best never does.
+    island holding the global best never does. A restart on the merge's own iteration (120 of the
+    default 300) is kept: those particles take the global best as their personal best at once
+    and fly to it from their fresh detours, a last look around before the refinement.
     """
     every = settings.restart_every
     if not every or subswarms == 1 or (state.iteration + 1) % every:
