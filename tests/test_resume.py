@@ -104,7 +104,8 @@ def test_every_pso_setting_either_changes_mid_run_or_says_why_it_cannot() -> Non
 # A value other than the default for each setting that may change mid-run, spelled as in a file.
 MID_RUN_VALUES = {"iterations": 70, "inertia": {"start": 0.8, "end": 0.3}, "c1": 1.7, "c2": 2.0, "gcpso": False,
                   "rho": 0.3, "success_threshold": 3, "failure_threshold": 2, "velocity_clamp": 0.1,
-                  "epsilon": 1e-3, "patience": 5, "merge_fraction": 0.2, "merge_share": False}
+                  "epsilon": 0.5, "patience": 5, "merge_fraction": 0.2, "merge_share": False,
+                  "restart_every": 3}
 
 
 @pytest.fixture(scope="module")
