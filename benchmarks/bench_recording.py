@@ -1,37 +1,41 @@
-"""What recording costs: bare plan vs. Rerun, MCAP and both, side by side.
+"""What recording costs, per particle-iteration: .rrd alone, .mcap alone and both, beside the bare run.
 
-    python benchmarks/bench_recording.py            # 100 x 300 and 1000 x 1000 (about 3 minutes)
-    python benchmarks/bench_recording.py --quick    # 100 x 300 only (about a minute)
+    python benchmarks/bench_recording.py                # 100 x 300, 1,000 x 1,000, 10,000 x 100
+    python benchmarks/bench_recording.py --quick        # 100 x 300 only
+    python benchmarks/bench_recording.py --sizes 1000x1000 --repeats 5
 
-The issue's target: recording BOTH files adds at most 50 % to the bare run time for
-100 particles x 300 iterations (scenarios/three_obstacles.yaml, K = 8); 1000 particles x
-1000 iterations records in under 60 s on a 2-core machine; memory stays bounded.
+The target (issue #10, section 4): both recorders together cost at most 1.5 us per
+particle-iteration at 1,000 x 1,000, and memory stays flat over a run. Prints figures and the
+verdict; asserts nothing.
 
-Prints figures and ratios; asserts nothing. Variants: ``bare`` (no recorder), ``rerun``
-(.rrd only), ``mcap`` (.mcap only), ``both`` (what ``psoviz run`` writes); at 100 x 300 also
-``both/every10`` (``--record-every 10``) and ``mcap/zstd`` (zstd chunks instead of lz4).
-Columns: CPU and wall seconds and their ratio to bare, bytes per particle-iteration of each
-file (particles x (iterations + 1)), total file size, process RSS before -> peak.
+A particle-iteration is one particle in one recorded iteration: particles x (iterations + 1),
+iteration 0 included. Variants: ``bare`` (no recorder), ``rerun`` (.rrd only), ``mcap`` (.mcap
+only), ``both`` (what ``psoviz run`` writes), the recorders ``psoviz run`` builds
+(:func:`psoviz.formats.build_recorders`), each file written for real to a temporary directory.
 
-How it measures:
+How the recorders' cost is measured, two ways:
 
-* The recorders are the ones ``psoviz run`` builds (:func:`psoviz.formats.build_recorders`):
-  ``.rrd`` then ``.mcap``, each file written for real to a temporary directory; the timed
-  region is the whole ``psoviz.plan`` call, so it includes opening, every write, the
-  Rerun writer threads' flush and closing (renaming) both files.
-* Each size runs in fresh child processes. A warm-up run first pays the one-off imports
-  (rerun, pyarrow, mcap, protobuf, the Foxglove schemas) and first-use caches; those are
-  printed on their own line and left out of the ratios.
-* Times are CPU seconds of the whole process (every thread: Rerun encodes and writes in
-  background threads, which wall time on 2 cores partly hides)
-  and wall seconds, each the best of ``--repeats`` fresh processes that run every variant
-  once, in rotated order. The machine is shared: CPU time is the figure to trust; wall time
-  is shown because it is what a user waits.
-* Peak memory is the process's RSS high-water mark during the run (``VmHWM``, reset before
-  each run through ``/proc/self/clear_refs``), next to the RSS the process had before it
-  (medians). 1000 x 1000 runs each variant in its own process, ``--large-repeats`` times.
-* The optimum (visibility graph) is computed once and passed to every run: it is the same
-  work with or without recorders, so leaving it out makes the ratio stricter, not looser.
+* **attributed** (the figure the target is judged on): every observer call (open, each write,
+  close) is timed, wall and the calling thread's CPU; the CPU of every other thread of the process
+  during the run (Rerun's batcher, encoder and file writer, psoviz's pipe drain) is added to the
+  CPU. Wall is the time ``plan`` spent inside the recorders, close's final flush included. This
+  does not depend on how fast the bare run happened to be.
+* **minus bare**: the median time of the whole ``plan`` call with the recorders minus the median
+  of the bare runs; on a shared machine this difference is noisier.
+
+Each size runs ``--repeats`` rounds; a round is one fresh process per variant, in a rotated
+order, so variants interleave and each process's peak RSS is that variant's own. Every process
+first pays the one-off imports (rerun, pyarrow, mcap, protobuf, the Foxglove schemas) and a tiny
+recorded run; those are printed once, on their own line, and left out of the figures. Figures
+are medians over the rounds.
+
+Memory: the RSS before the run, the peak growth over it (``VmHWM``, reset through
+``/proc/self/clear_refs`` just before), and "late growth": the highest RSS sampled in the second
+half of the iterations minus the highest of the first half (about 0 when memory is flat: the
+history is streamed in blocks, not held).
+
+The optimum (visibility graph) is computed once per process and passed to every run: it is the
+same work with or without recorders.
 """
 
 from __future__ import annotations
@@ -40,13 +44,13 @@ import argparse
 import gc
 import json
 import os
-import resource
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -54,9 +58,9 @@ os.environ.setdefault("CI", "1")  # rerun 0.41: the only switch that keeps analy
 
 SCENARIO = ROOT / "scenarios" / "three_obstacles.yaml"
 VARIANTS = ("bare", "rerun", "mcap", "both")  # "both" is what `psoviz run` records
-EXTRAS = ("both/every10", "mcap/zstd")  # 100 x 300 only: --record-every 10, MCAP with zstd chunks
-TARGET_RATIO = 1.5
-TARGET_LARGE_SECONDS = 60.0
+SIZES = ((100, 300), (1000, 1000), (10000, 100))
+TARGET_SIZE = (1000, 1000)
+TARGET_US = 1.5  # both recorders, CPU and wall, per particle-iteration at TARGET_SIZE
 
 
 def scenario(particles: int, iterations: int, waypoints: int = 8):
@@ -71,70 +75,101 @@ def scenario(particles: int, iterations: int, waypoints: int = 8):
 # --- memory ---------------------------------------------------------------------------
 
 
-def _status_kb(field: str) -> int | None:
-    try:
-        with open("/proc/self/status") as f:
-            for line in f:
-                if line.startswith(field + ":"):
-                    return int(line.split()[1])
-    except OSError:
-        pass
-    return None
+def _status_kb(field: str) -> int:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith(field + ":"):
+                return int(line.split()[1])
+    raise RuntimeError(f"no {field} in /proc/self/status")
 
 
-def _reset_peak() -> bool:
-    """Reset the RSS high-water mark (Linux >= 4.0); False where that is not possible."""
-    try:
-        with open("/proc/self/clear_refs", "w") as f:
-            f.write("5")
-        return True
-    except OSError:
-        return False
-
-
-def _peak_mb(resettable: bool) -> float:
-    kb = _status_kb("VmHWM") if resettable else None
-    if kb is None:  # the process's lifetime peak
-        kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    return kb / 1024
+def _reset_peak() -> None:
+    """Reset the RSS high-water mark (Linux >= 4.0)."""
+    with open("/proc/self/clear_refs", "w") as f:
+        f.write("5")
 
 
 # --- one run ---------------------------------------------------------------------------
+
+
+class Timed:
+    """An observer that forwards to ``inner`` and adds up the time spent in it."""
+
+    def __init__(self, inner: Any, clock: dict[str, float]):
+        self.inner, self.clock = inner, clock
+
+    def _call(self, method: str, arg: Any) -> None:
+        wall, cpu = time.perf_counter(), time.thread_time()
+        try:
+            getattr(self.inner, method)(arg)
+        finally:
+            self.clock["wall"] += time.perf_counter() - wall
+            self.clock["cpu"] += time.thread_time() - cpu
+
+    def open(self, run: Any) -> None:
+        self._call("open", run)
+
+    def write(self, state: Any) -> None:
+        self._call("write", state)
+
+    def close(self, result: Any) -> None:
+        self._call("close", result)
+
+
+class RssSampler:
+    """An observer that samples the RSS every ``every`` iterations (outside the timed calls)."""
+
+    def __init__(self, iterations: int):
+        self.every, self.half = max(1, iterations // 50), iterations // 2
+        self.first = self.second = 0
+
+    def open(self, run: Any) -> None:
+        pass
+
+    def write(self, state: Any) -> None:
+        if state.iteration % self.every == 0:
+            kb = _status_kb("VmRSS")
+            if state.iteration < self.half:
+                self.first = max(self.first, kb)
+            else:
+                self.second = max(self.second, kb)
+
+    def close(self, result: Any) -> None:
+        pass
 
 
 def recorders(variant: str, directory: Path) -> list:
     """The observers of a variant, built the way `psoviz run` builds them."""
     from psoviz.formats import build_recorders
 
-    kind, _, option = variant.partition("/")
-    if kind == "bare":
+    if variant == "bare":
         return []
-    if option == "zstd":
+    if variant.startswith("mcap/"):  # a chunk compression other than the default
         from psoviz.formats.mcap.recorder import McapRecorder
 
-        return [McapRecorder(directory / f"{variant.replace('/', '-')}.mcap", compression="zstd")]
-    every = int(option.removeprefix("every")) if option.startswith("every") else 1
-    return build_recorders(directory, variant.replace("/", "-"), rrd=kind in ("rerun", "both"),
-                           mcap=kind in ("mcap", "both"), record_every=every)
+        return [McapRecorder(directory / f"{variant.replace('/', '-')}.mcap", compression=variant.split("/")[1])]
+    return build_recorders(directory, variant, rrd=variant in ("rerun", "both"), mcap=variant in ("mcap", "both"))
 
 
 def run_once(variant: str, s, optimum, directory: Path) -> dict:
     """One timed plan() with the recorders of ``variant``; files stay in ``directory``."""
     import psoviz
 
-    observers = recorders(variant, directory)
+    clock = {"wall": 0.0, "cpu": 0.0}
+    sampler = RssSampler(s.pso.iterations)
+    observers = [Timed(r, clock) for r in recorders(variant, directory)] + [sampler]
     gc.collect()
-    rss_before = (_status_kb("VmRSS") or 0) / 1024
-    resettable = _reset_peak()
-    wall, cpu = time.perf_counter(), time.process_time()
+    rss_before = _status_kb("VmRSS")
+    _reset_peak()
+    wall, cpu, main = time.perf_counter(), time.process_time(), time.thread_time()
     result = psoviz.plan(s, optimum=optimum, observers=observers)
-    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
-    stem = directory / variant.replace("/", "-")
-    files = {suffix: stem.with_suffix(f".{suffix}").stat().st_size
-             for suffix in ("rrd", "mcap") if stem.with_suffix(f".{suffix}").exists()}
+    wall, cpu, main = time.perf_counter() - wall, time.process_time() - cpu, time.thread_time() - main
+    files = {p.suffix[1:]: p.stat().st_size for p in directory.glob(f"{variant.replace('/', '-')}.*")}
     return {
-        "variant": variant, "wall": wall, "cpu": cpu, "files": files, "iterations": result.iterations,
-        "rss_before_mb": rss_before, "peak_rss_mb": _peak_mb(resettable),
+        "variant": variant, "wall": wall, "cpu": cpu, "iterations": result.iterations, "files": files,
+        "recorder_wall": clock["wall"], "recorder_cpu": clock["cpu"] + (cpu - main),  # + other threads
+        "rss_before_mb": rss_before / 1024, "peak_growth_mb": (_status_kb("VmHWM") - rss_before) / 1024,
+        "late_growth_mb": (sampler.second - sampler.first) / 1024,
     }
 
 
@@ -158,115 +193,112 @@ def warm_up(directory: Path) -> dict:
     began = time.perf_counter()
     run_once("both", tiny, optimum, directory)
     out["first tiny recording (both), after the imports"] = time.perf_counter() - began
+    for path in directory.iterdir():
+        path.unlink()
     return out
 
 
-def child(particles: int, iterations: int, variants: list[str]) -> dict:
+def child(particles: int, iterations: int, variant: str) -> dict:
     import psoviz
 
     with tempfile.TemporaryDirectory(prefix="psoviz-bench-") as tmp:
         directory = Path(tmp)
         warm = warm_up(directory)
         s = scenario(particles, iterations)
-        optimum = psoviz.optimum_for(s)
-        runs = [run_once(v, s, optimum, directory) for v in variants]
-    return {"warm_up": warm, "runs": runs, "particles": particles}
+        run = run_once(variant, s, psoviz.optimum_for(s), directory)
+    return {"warm_up": warm, "run": run}
 
 
-def spawn(particles: int, iterations: int, variants: list[str]) -> dict:
-    args = [sys.executable, __file__, "--child", json.dumps([particles, iterations, variants])]
+def spawn(particles: int, iterations: int, variant: str) -> dict:
+    args = [sys.executable, __file__, "--child", json.dumps([particles, iterations, variant])]
     done = subprocess.run(args, capture_output=True, text=True)
     if done.returncode != 0:
         raise SystemExit(f"benchmark child failed:\n{done.stderr}")
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def repeated(particles: int, iterations: int, variants: list[str], repeats: int) -> dict:
-    """``repeats`` fresh processes, each running every variant once, in a rotated order.
-
-    Fresh processes because rerun-sdk 0.41 keeps two threads of every closed RecordingStream
-    alive, waking on the batcher's tick: dozens of runs in one process would tax the later ones.
-    """
+def measure(particles: int, iterations: int, repeats: int, variants: tuple[str, ...]) -> tuple[list[dict], dict]:
+    """``repeats`` rounds of one fresh process per variant, the order rotated each round."""
     runs, warm = [], {}
     for r in range(repeats):
         order = variants[r % len(variants):] + variants[: r % len(variants)]
-        done = spawn(particles, iterations, order)
-        runs += done["runs"]
-        warm = warm or done["warm_up"]
-    return {"runs": runs, "warm_up": warm}
+        for variant in order:
+            done = spawn(particles, iterations, variant)
+            runs.append(done["run"])
+            warm = warm or done["warm_up"]
+    return runs, warm
 
 
 # --- report ----------------------------------------------------------------------------
 
 
-def summarize(runs: list[dict]) -> dict[str, dict]:
+def summarize(runs: list[dict], particles: int, variants: tuple[str, ...]) -> dict[str, dict]:
+    median = statistics.median
     out: dict[str, dict] = {}
-    for variant in VARIANTS + EXTRAS:
+    for variant in variants:
         mine = [r for r in runs if r["variant"] == variant]
-        if mine:
-            out[variant] = {
-                "cpu": min(r["cpu"] for r in mine), "wall": min(r["wall"] for r in mine),
-                "files": mine[-1]["files"], "iterations": mine[-1]["iterations"], "n": len(mine),
-                # medians: a run's peak can include what the run before it left to free
-                "peak_rss_mb": statistics.median(r["peak_rss_mb"] for r in mine),
-                "rss_before_mb": statistics.median(r["rss_before_mb"] for r in mine),
-            }
+        cells = particles * (mine[0]["iterations"] + 1)
+        out[variant] = {
+            "n": len(mine), "particle_iterations": cells,
+            "wall_s": median(r["wall"] for r in mine), "cpu_s": median(r["cpu"] for r in mine),
+            "recorder_us": {k: median(r[f"recorder_{k}"] for r in mine) / cells * 1e6 for k in ("cpu", "wall")},
+            "bytes_per_pi": {k: v / cells for k, v in mine[-1]["files"].items()},
+            "rss_before_mb": median(r["rss_before_mb"] for r in mine),
+            "peak_growth_mb": median(r["peak_growth_mb"] for r in mine),
+            "late_growth_mb": max(r["late_growth_mb"] for r in mine),
+        }
+    bare = out["bare"]
+    for variant in variants:
+        v = out[variant]
+        v["minus_bare_us"] = {k: (v[f"{k}_s"] - bare[f"{k}_s"]) / v["particle_iterations"] * 1e6
+                              for k in ("cpu", "wall")}
     return out
 
 
-def report(title: str, particles: int, results: dict[str, dict], warm: dict, large: bool) -> dict:
-    print(title)
+def report(particles: int, iterations: int, results: dict[str, dict], warm: dict) -> None:
+    print(f"{particles} particles x {iterations} iterations (K=8, three_obstacles), "
+          f"medians of {results['bare']['n']} rounds")
     for what, seconds in warm.items():
-        print(f"  one-off (not in the ratios) {what}: {seconds:.3f} s wall")
-    bare = results["bare"]
-    print(f"  {'variant':13s} {'CPU s':>8s} {'x bare':>7s} {'wall s':>8s} {'x bare':>7s}"
-          f" {'rrd B/pi':>9s} {'mcap B/pi':>10s} {'files MB':>9s} {'RSS MB':>14s}")
+        print(f"  one-off, excluded: {what}: {seconds:.3f} s wall")
+    print(f"  {'variant':9s} {'plan s':>7s} {'CPU s':>7s} | {'us/pi CPU':>9s} {'wall':>6s} |"
+          f" {'-bare CPU':>9s} {'wall':>6s} | {'rrd B/pi':>8s} {'mcap B/pi':>9s} | {'RSS MB':>6s}"
+          f" {'+peak':>6s} {'+late':>6s}")
     for variant, r in results.items():
-        cells = particles * (r["iterations"] + 1)  # particle-iterations, iteration 0 included
-        rrd, mcap = r["files"].get("rrd"), r["files"].get("mcap")
-        def per(size, cells=cells):
-            return f"{size / cells:.0f}" if size else "-"
-
-        total = sum(r["files"].values()) / 1e6
-        print(f"  {variant:13s} {r['cpu']:8.3f} {r['cpu'] / bare['cpu']:7.2f} {r['wall']:8.3f}"
-              f" {r['wall'] / bare['wall']:7.2f} {per(rrd):>9s} {per(mcap):>10s} {total:9.1f}"
-              f" {r['rss_before_mb']:6.0f} -> {r['peak_rss_mb']:4.0f}")
-    both = results["both"]
-    if large:
-        print(f"  target: both recorded in < {TARGET_LARGE_SECONDS:.0f} s: {both['wall']:.1f} s wall, "
-              f"{both['cpu']:.1f} s CPU -> {'met' if both['wall'] < TARGET_LARGE_SECONDS else 'NOT met'}")
-    else:
-        cpu, wall = both["cpu"] / bare["cpu"], both["wall"] / bare["wall"]
-        verdict = lambda ratio: "met" if ratio <= TARGET_RATIO else "NOT met"  # noqa: E731
-        print(f"  target: both add <= {TARGET_RATIO - 1:.0%} (best of {both['n']}): +{cpu - 1:.0%} CPU "
-              f"({verdict(cpu)}), +{wall - 1:.0%} wall ({verdict(wall)})")
-    return results
+        us, minus, size = r["recorder_us"], r["minus_bare_us"], r["bytes_per_pi"]
+        print(f"  {variant:9s} {r['wall_s']:7.3f} {r['cpu_s']:7.3f} | {us['cpu']:9.2f} {us['wall']:6.2f} |"
+              f" {minus['cpu']:9.2f} {minus['wall']:6.2f} | {size.get('rrd', 0):8.0f} {size.get('mcap', 0):9.0f} |"
+              f" {r['rss_before_mb']:6.0f} {r['peak_growth_mb']:6.0f} {r['late_growth_mb']:6.0f}")
+    if (particles, iterations) == TARGET_SIZE:
+        both = results["both"]["recorder_us"]
+        met = max(both.values()) <= TARGET_US
+        print(f"  target: both <= {TARGET_US} us per particle-iteration: {both['cpu']:.2f} CPU, "
+              f"{both['wall']:.2f} wall -> {'met' if met else 'NOT met'}")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="skip the 1000 x 1000 run")
-    parser.add_argument("--repeats", type=int, default=7, help="processes (runs of each variant) at 100 x 300")
-    parser.add_argument("--large-repeats", type=int, default=1, help="processes per variant at 1000 x 1000")
+    parser.add_argument("--quick", action="store_true", help="100 x 300 only")
+    parser.add_argument("--sizes", help="comma-separated PARTICLESxITERATIONS (default: the three sizes)")
+    parser.add_argument("--compressions", action="store_true",
+                        help="also the .mcap alone with zstd and with no chunk compression (lz4 is the default)")
+    parser.add_argument("--repeats", type=int, default=3, help="rounds (processes per variant) per size")
     parser.add_argument("--json", type=Path, help="also write the figures to this file")
     parser.add_argument("--child", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
         print(json.dumps(child(*json.loads(args.child))))
         return
+    sizes = [tuple(int(x) for x in size.split("x")) for size in args.sizes.split(",")] if args.sizes \
+        else SIZES[:1] if args.quick else SIZES
+    print(f"load average before: {os.getloadavg()[0]:.1f} (2-core machine shared with other engineers)")
+    variants = VARIANTS + (("mcap/zstd", "mcap/none") if args.compressions else ())
     figures = {}
-    small = repeated(100, 300, list(VARIANTS + EXTRAS), args.repeats)
-    figures["100x300"] = report("100 particles x 300 iterations (K=8), three_obstacles", 100,
-                                summarize(small["runs"]), small["warm_up"], large=False)
-    if not args.quick:
-        runs, warm = [], {}
-        for _ in range(args.large_repeats):
-            for variant in VARIANTS:  # one process each: the peak RSS is that variant's own
-                done = spawn(1000, 1000, [variant])
-                runs += done["runs"]
-                warm = warm or done["warm_up"]
-        title = f"1000 particles x 1000 iterations (K=8), best of {args.large_repeats} process(es) per variant"
-        figures["1000x1000"] = report(title, 1000, summarize(runs), warm, large=True)
+    for particles, iterations in sizes:
+        runs, warm = measure(particles, iterations, args.repeats, variants)
+        results = summarize(runs, particles, variants)
+        report(particles, iterations, results, warm)
+        figures[f"{particles}x{iterations}"] = results
+    print(f"load average after: {os.getloadavg()[0]:.1f}")
     if args.json:
         args.json.write_text(json.dumps(figures, indent=2))
 

@@ -65,6 +65,25 @@ def test_velocities_and_personal_bests_are_drawn_too(recording) -> None:
     assert pbests[0][1].entities[0].id == "swarm/pbests"
 
 
+def test_a_large_swarm_is_drawn_every_sth_particle_and_kept_whole_on_the_swarm_channel(tmp_path) -> None:
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    n = S.SCENE_MAX_PARTICLES * 2 + 50  # every 3rd particle drawn: 0, 3, ..., 249
+    path = tmp_path / "big.mcap"
+    result = psoviz.plan(small_scenario(n, 2), observers=[McapRecorder(path)])
+    state = result.final_state
+    _, velocities = list(_scenes(path, S.TOPIC_SCENE_VELOCITIES))[-1]
+    tips = np.array([[p.x, p.y] for p in velocities.entities[0].lines[0].points]).reshape(-1, state.positions.shape[1], 2, 2)
+    assert len(tips) == len(range(0, n, 3)) <= S.SCENE_MAX_PARTICLES
+    assert np.array_equal(tips[..., 0, :], state.positions[::3])
+    _, paths = list(_scenes(path, S.TOPIC_SCENE_PATHS))[-1]
+    assert sum(len(line.points) for line in paths.entities[0].lines) == len(tips) * (state.positions.shape[1] + 2)
+    with open(path, "rb") as f:  # the exact channel, read with the standard decoder: every particle
+        *_, (_, _, _, swarm) = make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages([S.TOPIC_SWARM])
+    assert np.array_equal(np.reshape(swarm.positions, state.positions.shape), state.positions)
+
+
 @pytest.mark.slow
 def test_rerun_converts_the_mcap_into_a_recording_its_verifier_accepts(recording, tmp_path) -> None:
     path, _ = recording

@@ -259,7 +259,7 @@ def test_the_same_seed_twice_writes_byte_identical_files(tmp_path, optimum):
     assert a.read_bytes() == b.read_bytes()
 
 
-@pytest.mark.parametrize("compression", ["lz4", "zstd"])
+@pytest.mark.parametrize("compression", ["lz4", "zstd", "none"])
 def test_both_compressions_read_back_the_same_records(tmp_path, optimum, compression):
     path = tmp_path / f"{compression}.mcap"
     psoviz.plan(small_scenario(iterations=5), observers=[McapRecorder(path, compression=compression)], optimum=optimum)

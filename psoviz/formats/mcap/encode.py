@@ -25,7 +25,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from ...planner import Result, RunInfo
     from ...pso import SwarmState
 
-__all__ = ["Encoders", "psoviz_file_descriptor"]
+__all__ = ["Encoders", "psoviz_file_descriptor", "scene_particles"]
 
 _PROTO_TYPES = {"double": 1, "uint64": 4, "int32": 5, "bool": 8, "string": 9, "uint32": 13}
 _LABEL_OPTIONAL, _LABEL_REPEATED, _TYPE_MESSAGE = 1, 3, 11
@@ -411,10 +411,13 @@ class Encoders:
 
     def swarm_scenes(self, state: SwarmState, cost: Any, thickness: float, pbests: bool = True) -> list[tuple[str, bytes]]:
         """The swarm for Foxglove's 3D panel: current paths (free / colliding), velocities and, when
-        ``pbests``, the personal bests' paths (the recorder asks only when one of them moved)."""
-        i, free = state.iteration, np.asarray(state.terms.collision_free, bool)
-        paths = cost.paths(state.positions)
-        tips = np.stack([state.positions, state.positions + state.velocities], axis=2).reshape(-1, 2, 2)
+        ``pbests``, the personal bests' paths (the recorder asks only when one of them moved), of the
+        particles :func:`scene_particles` picks."""
+        drawn = scene_particles(state.particles)
+        i, free = state.iteration, np.asarray(state.terms.collision_free, bool)[drawn]
+        positions = state.positions[drawn]
+        paths = cost.paths(positions)
+        tips = np.stack([positions, positions + state.velocities[drawn]], axis=2).reshape(-1, 2, 2)
         scenes = [
             (S.TOPIC_SCENE_PATHS, self.polylines_scene(
                 i, "swarm/paths", [(paths[free], _FREE_LINE_RGBA), (paths[~free], _COLLIDING_LINE_RGBA)], thickness)),
@@ -422,9 +425,18 @@ class Encoders:
                 i, "swarm/velocities", [(tips, _VELOCITY_LINE_RGBA)], thickness * 0.7)),
         ]
         if pbests:
-            groups = [(cost.paths(state.pbest_positions), _PBEST_LINE_RGBA)]
+            groups = [(cost.paths(state.pbest_positions[drawn]), _PBEST_LINE_RGBA)]
             scenes.append((S.TOPIC_SCENE_PBESTS, self.polylines_scene(i, "swarm/pbests", groups, thickness)))
         return scenes
+
+
+def scene_particles(particles: int) -> slice:
+    """The particles the swarm SceneUpdates draw: every s-th, s = ceil(n / SCENE_MAX_PARTICLES).
+
+    A cost cap (docs/recording-format.md): 1,000 drawn paths are a tangle in a 3D panel
+    and were ~60 % of the file's bytes and time. The exact swarm stays whole on /psoviz/swarm.
+    """
+    return slice(None, None, max(1, -(-particles // S.SCENE_MAX_PARTICLES)))
 
 
 _POINT3 = np.dtype([("key", "u1"), ("size", "u1"), ("kx", "u1"), ("x", "<f8"), ("ky", "u1"), ("y", "<f8")])
@@ -441,6 +453,7 @@ def _points3(xy: np.ndarray) -> bytes:
     return out.tobytes()
 
 
+@functools.lru_cache(maxsize=256)  # the same few shapes every iteration (at most SCENE_MAX_PARTICLES paths)
 def _segment_indices(polylines: int, points: int) -> bytes:
     """``repeated fixed32 indices = 8`` (packed): each polyline's consecutive vertex pairs, for a LINE_LIST."""
     if points <= 2:  # a LINE_LIST draws vertex pairs (0, 1), (2, 3), ... by itself

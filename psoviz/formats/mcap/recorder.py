@@ -44,7 +44,7 @@ from ...interrupts import HeldInterrupts, signals_deferred
 from ...outputs import PartialFile
 from ..lifecycle import CommitGroup, RecordedIterations, write_failure
 from . import schema as S
-from .encode import Encoders
+from .encode import Encoders, scene_particles
 
 if TYPE_CHECKING:  # pragma: no cover
     from ...planner import Result, RunInfo
@@ -52,9 +52,12 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = ["McapRecorder", "COMPRESSIONS", "DEFAULT_COMPRESSION", "CHUNK_SIZE"]
 
-COMPRESSIONS = ("lz4", "zstd")
+COMPRESSIONS = ("lz4", "zstd", "none")
 DEFAULT_COMPRESSION = "lz4"  # measured against zstd: benchmarks/bench_recording.py, docs/recording-format.md
 CHUNK_SIZE = 1 << 20  # bytes of uncompressed messages per chunk: what the writer holds in memory
+
+
+_CODECS = {"lz4": lambda c: c.LZ4, "zstd": lambda c: c.ZSTD, "none": lambda c: c.NONE}  # mcap imported lazily
 
 
 def _open_output(fd: int) -> BinaryIO:
@@ -120,7 +123,7 @@ class McapRecorder:
                 writer = Writer(
                     self._file,
                     chunk_size=CHUNK_SIZE,
-                    compression=CompressionType.ZSTD if self.compression == "zstd" else CompressionType.LZ4,
+                    compression=_CODECS[self.compression](CompressionType),
                     enable_crcs=True,  # chunk and summary CRCs; readers check them
                     enable_data_crcs=False,  # the chunks' CRCs already cover every message
                 )
@@ -184,7 +187,7 @@ class McapRecorder:
     def _scenes(self, state: SwarmState) -> list[tuple[str, Any]]:
         """The swarm's SceneUpdates; the personal bests only when one of them improved since the last
         (they stay put for many iterations late in a run: about a third of the file otherwise)."""
-        costs = state.pbest_costs
+        costs = state.pbest_costs[scene_particles(state.particles)]  # of the particles drawn
         moved = self._pbest_costs is None or not np.array_equal(costs, self._pbest_costs)
         self._pbest_costs = np.array(costs, copy=True)
         return self._enc.swarm_scenes(state, self._cost, self._thickness * 0.5, pbests=moved)

@@ -30,6 +30,10 @@ TOPIC_SCENE_PATHS = "/psoviz/scene/paths"  # foxglove.SceneUpdate: every particl
 TOPIC_SCENE_PBESTS = "/psoviz/scene/pbests"  # foxglove.SceneUpdate: every personal best's path
 TOPIC_SCENE_VELOCITIES = "/psoviz/scene/velocities"  # foxglove.SceneUpdate: waypoint -> waypoint + velocity
 SCENE_FRAME = "world"  # frame_id of the Foxglove messages
+# The three swarm SceneUpdates draw at most this many particles: every s-th one, s = ceil(n / 100),
+# particles 0, s, 2s, ... (all of them up to 100). A drawing, not the data: /psoviz/swarm and
+# /psoviz/swarm/points keep every particle. Measured: docs/recording-format.md.
+SCENE_MAX_PARTICLES = 100
 
 PROTO_PACKAGE = "psoviz"
 PROTO_FILE = "psoviz/recording.proto"
