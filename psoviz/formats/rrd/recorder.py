@@ -123,13 +123,16 @@ class _SeriesBlock:
 
 
 class _SwarmBlock:
-    """Recorded iterations: every particle, as given (paths are built per block at the send)."""
+    """Recorded iterations: every particle, in the float32 Rerun stores, paths built as each state
+    comes (one state's arrays stay in cache; a block-sized float64 copy per send cost ~0.3 us per
+    particle-iteration more at 1,000 particles, benchmarks/bench_recording.py)."""
 
-    def __init__(self, capacity: int, n: int, k: int):
-        self.capacity, self.n, self.k, self.count = capacity, n, k, 0
+    def __init__(self, capacity: int, n: int, k: int, p: int):
+        self.capacity, self.n, self.k, self.p, self.count = capacity, n, k, p, 0
         self.iterations = np.empty(capacity, dtype=np.int64)
-        self.positions = np.empty((capacity, n, k, 2))
-        self.pbest = np.empty((capacity, n, k, 2))
+        self.waypoints = np.empty((capacity, n, k, 2), dtype=np.float32)
+        self.paths = np.empty((capacity, n, p, 2), dtype=np.float32)  # cost.paths: P points a particle
+        self.pbest_paths = np.empty((capacity, n, p, 2), dtype=np.float32)
         self.velocities = np.empty((capacity, n, k, 2), dtype=np.float32)
         self.values = {name: np.empty((capacity, n)) for name in schema.PARTICLE_VALUES}
         self.values["collision_free"] = np.empty((capacity, n), dtype=bool)
@@ -461,20 +464,23 @@ class RerunRecorder:
             self._flush_series()
 
     def _append_swarm(self, state: SwarmState) -> None:
+        cost = self._opened_run.cost
+        paths = cost.paths(state.positions)
         if self._swarm is None:
-            # a snapshot in the block: (n, K, 2) positions and pbest (float64), velocities (float32), 6 (n,) values
-            per_state = state.positions.size * 20 + state.particles * 48
+            # a snapshot in the block: float32 waypoints, velocities and two (n, P, 2) paths, 6 (n,) values
+            per_state = state.positions.size * 8 + paths.size * 8 + state.particles * 48
             capacity = min(self.block_size, max(1, SWARM_BLOCK_BYTES // per_state))
-            self._swarm = _SwarmBlock(capacity, *state.positions.shape[:2])
+            self._swarm = _SwarmBlock(capacity, *state.positions.shape[:2], paths.shape[1])
         b, i = self._swarm, self._swarm.count
-        if state.positions.shape != b.positions.shape[1:]:
+        if state.positions.shape != b.waypoints.shape[1:]:
             raise RecordingError(
                 f"the swarm changed shape at iteration {state.iteration}: "
-                f"{state.positions.shape} positions, {b.positions.shape[1:]} before"
+                f"{state.positions.shape} positions, {b.waypoints.shape[1:]} before"
             )
         b.iterations[i] = state.iteration
-        b.positions[i] = state.positions
-        b.pbest[i] = state.pbest_positions
+        b.waypoints[i] = state.positions
+        b.paths[i] = paths
+        b.pbest_paths[i] = cost.paths(state.pbest_positions)
         b.velocities[i] = state.velocities
         v = b.values
         v["cost"][i] = state.costs
@@ -537,21 +543,20 @@ class RerunRecorder:
         run = self._opened_run
         time = [rr.TimeColumn(schema.TIMELINE, sequence=b.iterations[:m])]
         per_particle, per_waypoint = np.full(m, n), np.full(m, n * k)
-        paths = run.cost.paths(b.positions[:m].reshape(m * n, k, 2)).astype(np.float32)  # (m n, P, 2)
+        paths = b.paths[:m].reshape(m * n, b.p, 2)
         values = {name: pa.array(b.values[name][:m].reshape(-1)) for name in schema.PARTICLE_VALUES}
         rec.send_columns(schema.SWARM_PATHS, time, [
             *rr.LineStrips2D.columns(strips=_strips(paths)).partition(per_particle),
             # pyarrow arrays: given numpy, AnyValues wraps every value in a Python list (slow)
             *rr.AnyValues.columns(**values).partition(per_particle),
         ])
-        waypoints = b.positions[:m].reshape(-1, 2).astype(np.float32)
+        waypoints = b.waypoints[:m].reshape(-1, 2)
         rec.send_columns(schema.SWARM_WAYPOINTS, time,
                          rr.Points2D.columns(positions=waypoints).partition(per_waypoint))
         rec.send_columns(schema.SWARM_VELOCITIES, time, rr.Arrows2D.columns(
             origins=waypoints, vectors=b.velocities[:m].reshape(-1, 2)).partition(per_waypoint))
-        pbest = run.cost.paths(b.pbest[:m].reshape(m * n, k, 2))
-        rec.send_columns(schema.SWARM_PBEST, time,
-                         rr.LineStrips2D.columns(strips=_strips(pbest)).partition(per_particle))
+        rec.send_columns(schema.SWARM_PBEST, time, rr.LineStrips2D.columns(
+            strips=_strips(b.pbest_paths[:m].reshape(m * n, b.p, 2))).partition(per_particle))
         scenario = run.scenario
         heights = cost_height(b.values["cost"][:m], self._reference_length(), max(scenario.width, scenario.height))
         lifted = np.empty(paths.shape[:2] + (3,), dtype=np.float32)
@@ -559,7 +564,7 @@ class RerunRecorder:
         lifted[..., 2] = heights.reshape(-1, 1)
         rec.send_columns(schema.SCENE_SWARM, time,
                          rr.LineStrips3D.columns(strips=_strips(lifted)).partition(per_particle))
-        self._swarm = _SwarmBlock(b.capacity, n, k)
+        self._swarm = _SwarmBlock(b.capacity, n, k, b.p)
 
     def _flush_events(self) -> None:
         import rerun as rr
