@@ -3,6 +3,7 @@
     python benchmarks/bench_recording.py                # 100 x 300, 1,000 x 1,000, 10,000 x 100
     python benchmarks/bench_recording.py --quick        # 100 x 300 only
     python benchmarks/bench_recording.py --sizes 1000x1000 --repeats 5
+    python benchmarks/bench_recording.py --end-to-end 5   # the whole `psoviz run`, with and without
 
 The target (issue #10, section 4): both recorders together cost at most 1.5 us per
 particle-iteration at 1,000 x 1,000, and memory stays flat over a run. Prints figures and the
@@ -229,6 +230,31 @@ def measure(particles: int, iterations: int, repeats: int, variants: tuple[str, 
     return runs, warm
 
 
+def end_to_end(repeats: int) -> None:
+    """Warm ``psoviz run scenarios/three_obstacles.yaml`` wall, with each recorder and without (#10 section 1).
+
+    Whole processes, as a user runs them (start-up imports included), the four variants
+    interleaved; medians. The differences are what the recorders add end to end: their imports
+    (rerun + pyarrow, mcap + protobuf + the Foxglove schemas), opening, every write, closing.
+    """
+    flags = {"bare": ["--no-rrd", "--no-mcap"], "rerun": ["--no-mcap"], "mcap": ["--no-rrd"], "both": []}
+    cli = [sys.executable, "-m", "psoviz", "run", str(SCENARIO)]
+    walls: dict[str, list[float]] = {v: [] for v in VARIANTS}
+    with tempfile.TemporaryDirectory(prefix="psoviz-bench-") as tmp:
+        subprocess.run(cli + ["--out", tmp], capture_output=True, check=True)  # warm: caches, page cache
+        for r in range(repeats):
+            for variant in VARIANTS[r % 4:] + VARIANTS[: r % 4]:
+                began = time.perf_counter()
+                subprocess.run(cli + flags[variant] + ["--out", tmp], capture_output=True, check=True)
+                walls[variant].append(time.perf_counter() - began)
+    median = {v: statistics.median(w) for v, w in walls.items()}
+    print(f"psoviz run scenarios/three_obstacles.yaml (100 x 300, warm), wall, medians of {repeats} interleaved:")
+    for variant in VARIANTS:
+        print(f"  {variant:6s} {median[variant]:6.2f} s  (+{median[variant] - median['bare']:.2f} s over bare)"
+              f"  all: {', '.join(f'{w:.2f}' for w in walls[variant])}")
+    print(f"  target: both < 1.5 s -> {'met' if median['both'] < 1.5 else 'NOT met'}")
+
+
 # --- report ----------------------------------------------------------------------------
 
 
@@ -282,11 +308,16 @@ def main() -> None:
     parser.add_argument("--compressions", action="store_true",
                         help="also the .mcap alone with zstd and with no chunk compression (lz4 is the default)")
     parser.add_argument("--repeats", type=int, default=3, help="rounds (processes per variant) per size")
+    parser.add_argument("--end-to-end", type=int, metavar="N", default=0,
+                        help="instead: N interleaved rounds of the whole `psoviz run` with and without each recorder")
     parser.add_argument("--json", type=Path, help="also write the figures to this file")
     parser.add_argument("--child", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
         print(json.dumps(child(*json.loads(args.child))))
+        return
+    if args.end_to_end:
+        end_to_end(args.end_to_end)
         return
     sizes = [tuple(int(x) for x in size.split("x")) for size in args.sizes.split(",")] if args.sizes \
         else SIZES[:1] if args.quick else SIZES
