@@ -353,3 +353,15 @@ def test_rrd_info_describes_a_foreign_recording_without_failing(tmp_path):
     info = rrd_info(path)
     assert info["psoviz"] is False and info["status"] is None and info["iterations_recorded"] == 0
     assert info["application_id"] == "someone_else" and "points" in info["entities"]
+
+
+@pytest.mark.parametrize("particles", [1, 7, 300])
+def test_the_particle_annotation_context_is_what_annotation_infos_give(particles):
+    import rerun as rr
+
+    from psoviz.formats.rrd.scene import _particle_colors, _particle_context
+
+    colors = _particle_colors(particles)
+    expected = rr.AnnotationContext(
+        [rr.AnnotationInfo(id=i, label=f"particle {i}", color=colors[i].tolist()) for i in range(particles)])
+    assert _particle_context(particles).context.as_arrow_array().equals(expected.context.as_arrow_array())

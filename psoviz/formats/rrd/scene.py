@@ -122,18 +122,39 @@ def _png(image: np.ndarray) -> bytes:
 def log_static(rec: Any, run: RunInfo) -> None:
     """Log the static scene on ``rec``, once: the 2D map, the 3D floor and blocks, the per-iteration
     entities' constant styling, the time series' styling and the scenario document."""
-    import rerun as rr
-
-    n = run.scenario.pso.particles
-    colors = _particle_colors(n)
-    context = rr.AnnotationContext(
-        [rr.AnnotationInfo(id=i, label=f"particle {i}", color=colors[i].tolist()) for i in range(n)]
-    )
+    context = _particle_context(run.scenario.pso.particles)
     log = lambda path, *parts: rec.log(path, *parts, static=True)  # noqa: E731
     _log_map(log, run, context)
     _log_swarm_styling(log, run)
     _log_scene_3d(log, run, context)
     _log_series_and_document(log, run)
+
+
+def _particle_context(n: int) -> Any:
+    """The AnnotationContext ``particle i`` with its colour for class ids 0..n-1, as one arrow array.
+
+    The same value as ``rr.AnnotationContext([rr.AnnotationInfo(id=i, label=..., color=...), ...])``
+    (a test compares them), without n Python objects: 0.26 s of CPU at 10,000 particles that way,
+    0.01 s this way (benchmarks/bench_recording.py measures the recorders at 10,000 x 100).
+    """
+    import pyarrow as pa
+    import rerun as rr
+
+    kind = rr.AnnotationContext([rr.AnnotationInfo(id=0, label="", color=[0, 0, 0, 0])]).context.as_arrow_array().type
+    item = kind.value_type
+    description = item.field("class_description").type
+    ids = pa.array(np.arange(n, dtype=np.uint16))
+    rgba = _particle_colors(n).astype(np.uint32)
+    packed = (rgba[:, 0] << 24) | (rgba[:, 1] << 16) | (rgba[:, 2] << 8) | rgba[:, 3]  # Rerun's 0xRRGGBBAA
+    info = pa.StructArray.from_arrays([ids, pa.array([f"particle {i}" for i in range(n)]), pa.array(packed)],
+                                      fields=list(description.field("info").type))
+    no_offsets = pa.array(np.zeros(n + 1, dtype=np.int32))
+    keypoints = [pa.ListArray.from_arrays(no_offsets, pa.array([], type=t.value_type), type=t)
+                 for t in (description.field("keypoint_annotations").type, description.field("keypoint_connections").type)]
+    descriptions = pa.StructArray.from_arrays([info, *keypoints], fields=list(description))
+    classes = pa.StructArray.from_arrays([ids, descriptions], fields=list(item))
+    return rr.AnnotationContext.from_fields(
+        context=pa.ListArray.from_arrays(pa.array(np.array([0, n], dtype=np.int32)), classes, type=kind))
 
 
 def _log_map(log: Callable[..., None], run: RunInfo, context: Any) -> None:
