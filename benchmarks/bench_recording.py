@@ -307,6 +307,7 @@ def main() -> None:
     parser.add_argument("--sizes", help="comma-separated PARTICLESxITERATIONS (default: the three sizes)")
     parser.add_argument("--compressions", action="store_true",
                         help="also the .mcap alone with zstd and with no chunk compression (lz4 is the default)")
+    parser.add_argument("--only", help="comma-separated variants to run beside bare, e.g. mcap,mcap/none")
     parser.add_argument("--repeats", type=int, default=3, help="rounds (processes per variant) per size")
     parser.add_argument("--end-to-end", type=int, metavar="N", default=0,
                         help="instead: N interleaved rounds of the whole `psoviz run` with and without each recorder")
@@ -323,6 +324,8 @@ def main() -> None:
         else SIZES[:1] if args.quick else SIZES
     print(f"load average before: {os.getloadavg()[0]:.1f} (2-core machine shared with other engineers)")
     variants = VARIANTS + (("mcap/zstd", "mcap/none") if args.compressions else ())
+    if args.only:
+        variants = ("bare", *args.only.split(","))
     figures = {}
     for particles, iterations in sizes:
         runs, warm = measure(particles, iterations, args.repeats, variants)
