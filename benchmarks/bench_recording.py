@@ -31,9 +31,11 @@ recorded run; those are printed once, on their own line, and left out of the fig
 are medians over the rounds.
 
 Memory: the RSS before the run, the peak growth over it (``VmHWM``, reset through
-``/proc/self/clear_refs`` just before), and "late growth": the highest RSS sampled in the second
-half of the iterations minus the highest of the first half (about 0 when memory is flat: the
-history is streamed in blocks, not held).
+``/proc/self/clear_refs`` just before), that growth minus the bare run's (what the recorders
+hold; large bare runs load the compiled kernels, ~100 MB, inside ``plan``), and "late growth":
+the highest RSS sampled in the second half of the iterations minus the highest of the first half
+(near 0 when memory is flat: the history is streamed in blocks, not held; a block of the .rrd
+recorder is up to 32 MB, so its figure moves by up to that much with where the sends fall).
 
 The optimum (visibility graph) is computed once per process and passed to every run: it is the
 same work with or without recorders.
@@ -276,6 +278,7 @@ def summarize(runs: list[dict], particles: int, variants: tuple[str, ...]) -> di
     bare = out["bare"]
     for variant in variants:
         v = out[variant]
+        v["recorder_peak_mb"] = v["peak_growth_mb"] - bare["peak_growth_mb"]  # the core's own (numba) left out
         v["minus_bare_us"] = {k: (v[f"{k}_s"] - bare[f"{k}_s"]) / v["particle_iterations"] * 1e6
                               for k in ("cpu", "wall")}
     return out
@@ -288,13 +291,14 @@ def report(particles: int, iterations: int, results: dict[str, dict], warm: dict
         print(f"  one-off, excluded: {what}: {seconds:.3f} s wall")
     print(f"  {'variant':9s} {'plan s':>7s} {'CPU s':>7s} | {'us/pi CPU':>9s} {'wall':>6s} |"
           f" {'-bare CPU':>9s} {'wall':>6s} | {'rrd B/pi':>8s} {'mcap B/pi':>9s} | {'RSS MB':>6s}"
-          f" {'+peak':>6s} {'+late':>6s}")
+          f" {'+peak':>6s} {'-bare':>6s} {'+late':>6s}")
     for variant, r in results.items():
         us, minus, size = r["recorder_us"], r["minus_bare_us"], r["bytes_per_pi"]
         print(f"  {variant:9s} {r['wall_s']:7.3f} {r['cpu_s']:7.3f} | {us['cpu']:9.2f} {us['wall']:6.2f} |"
               f" {minus['cpu']:9.2f} {minus['wall']:6.2f} | {size.get('rrd', 0):8.0f} {size.get('mcap', 0):9.0f} |"
-              f" {r['rss_before_mb']:6.0f} {r['peak_growth_mb']:6.0f} {r['late_growth_mb']:6.0f}")
-    if (particles, iterations) == TARGET_SIZE:
+              f" {r['rss_before_mb']:6.0f} {r['peak_growth_mb']:6.0f} {r['recorder_peak_mb']:6.0f}"
+              f" {r['late_growth_mb']:6.0f}")
+    if (particles, iterations) == TARGET_SIZE and "both" in results:
         both = results["both"]["recorder_us"]
         met = max(both.values()) <= TARGET_US
         print(f"  target: both <= {TARGET_US} us per particle-iteration: {both['cpu']:.2f} CPU, "
