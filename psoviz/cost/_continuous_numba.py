@@ -182,36 +182,72 @@ def _seam(ax, ay, bx, by, walls, lines_x, lines_y, cuts, widths):
 
 
 @njit(**JIT)
+def _apart(lo_a, hi_a, lo_b, hi_b, margin):
+    """Whether the spans [lo_a, hi_a] and [lo_b, hi_b] are more than ``margin`` apart (False for NaN)."""
+    return hi_a < lo_b - margin or lo_a > hi_b + margin
+
+
+@njit(**JIT)
+def _extent(rects, box):
+    """The largest coordinate of the world's rectangles and box, in absolute value."""
+    extent = 0.0
+    for q in range(4):
+        extent = max(extent, abs(box[q]))
+    for q in range(rects.shape[0]):
+        for c in range(4):
+            extent = max(extent, abs(rects[q, c]))
+    return extent
+
+
+@njit(**JIT)
 def path_terms(positions, start, goal, rects, box, walls, lines_x, lines_y, seams, tolerance, penalty, offset,
                out, free):
-    """PathCost's terms per particle: ``out`` (3, n) length, collision, bounds; ``free`` (n,) bool."""
+    """PathCost's terms per particle: ``out`` (3, n) length, collision, bounds; ``free`` (n,) bool.
+
+    A rectangle more than a margin away from a segment's bounding box is skipped: there numpy's
+    operations give exactly 0.0 (the slab parameters of the near side are >= 1 or < 0 whatever the
+    rounding, for a margin of a few ulps of the coordinates; 1e-12 of them is used), and most pairs
+    are such. Not with an infinite length (0 * inf is NaN there) or NaN coordinates (every
+    comparison is False). Sums of values all 0.0 are 0.0 without numpy's pairwise summation.
+    """
     n, k = positions.shape[0], positions.shape[1]
     s, m = k + 1, rects.shape[0]
     lengths, outside, seam = np.empty(s), np.empty(s), np.empty(s)
     inside, depth = np.empty(s * m), np.empty(s * m)
     cuts, widths = np.empty(2 * walls.shape[0] + 2), np.empty(2 * walls.shape[0] + 1)
+    extent = _extent(rects, box)
     for p in range(n):
+        touched = away = False
         for j in range(s):
             ax, ay = (start[0], start[1]) if j == 0 else (positions[p, j - 1, 0], positions[p, j - 1, 1])
             bx, by = (goal[0], goal[1]) if j == k else (positions[p, j, 0], positions[p, j, 1])
             dx, dy = bx - ax, by - ay
             length = math.sqrt(dx * dx + dy * dy)
             lengths[j] = length
+            lx, hx, ly, hy = min(ax, bx), max(ax, bx), min(ay, by), max(ay, by)
+            margin = 1e-12 * (extent + max(max(abs(ax), abs(bx)), max(abs(ay), abs(by))))
+            skip = length < np.inf
             ix, iy = 1.0 / dx, 1.0 / dy
             for q in range(m):
                 x0, y0, x1, y1 = rects[q, 0], rects[q, 1], rects[q, 2], rects[q, 3]
+                if skip and (_apart(lx, hx, x0, x1, margin) or _apart(ly, hy, y0, y1, margin)):
+                    inside[j * m + q] = 0.0
+                    depth[j * m + q] = 0.0
+                    continue
                 v = _interior(ax, ay, ix, iy, length, x0, y0, x1, y1)
                 inside[j * m + q] = v
                 depth[j * m + q] = _escape(ax, ay, dx, dy, x0, y0, x1, y1) if v > tolerance else 0.0
+                touched = touched or v != 0.0
             outside[j] = _outside(ax, ay, bx, by, box)
+            away = away or outside[j] != 0.0
             if seams:
                 seam[j] = _seam(ax, ay, bx, by, walls, lines_x, lines_y, cuts, widths)
         out[0, p] = _sum(lengths, s)
-        within = _sum(inside, s * m)
+        within = _sum(inside, s * m) if touched else 0.0
         if seams:
             within = within + _sum(seam, s)
-        away = _sum(outside, s)
+        beyond = _sum(outside, s) if away else 0.0
         # PathCost._terms: where(length > tolerance, penalty * severity + offset, 0.0)
-        out[1, p] = penalty * (within + _sum(depth, s * m)) + offset if within > tolerance else 0.0
-        out[2, p] = penalty * away + offset if away > tolerance else 0.0
-        free[p] = within <= tolerance and away <= tolerance
+        out[1, p] = penalty * (within + (_sum(depth, s * m) if touched else 0.0)) + offset if within > tolerance else 0.0
+        out[2, p] = penalty * beyond + offset if beyond > tolerance else 0.0
+        free[p] = within <= tolerance and beyond <= tolerance

@@ -63,6 +63,9 @@ class PathCost:
         if compiled is None:
             compiled = _KERNELS in sys.modules or self.tests >= COMPILED_FROM
         self.use_compiled = compiled
+        # What the compiled PSO iteration (pso.step) takes to evaluate this cost in its own call.
+        self.compiled_world = (self.start, self.goal, self.rects, self.box, self.walls, *self.lines, self.seams,
+                               CONTACT_TOLERANCE, float(self.penalty), float(self.infeasible_offset)) if compiled else None
         if compiled:
             # Loaded (or compiled, the first time on a machine) here, before a run opens its
             # recordings and counts its time: not inside the first iteration.
