@@ -10,10 +10,25 @@ the kernel modules, delete the ``*.nbi``/``*.nbc`` files of the modules that cal
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
-from ._numba_support import JIT, maximum, minimum
+from ._numba_support import JIT
 from .cost._continuous_numba import path_terms
+
+
+@njit(**JIT)
+def _maximum(a, b):
+    """np.maximum, NaN propagating, as selects rather than branches (measured 15-20 % off the move)."""
+    larger = a if a >= b else b
+    return a + b if (a != a) | (b != b) else larger
+
+
+@njit(**JIT)
+def _minimum(a, b):
+    """np.minimum, the same way."""
+    smaller = a if a <= b else b
+    return a + b if (a != a) | (b != b) else smaller
 
 
 @njit(**JIT)
@@ -21,24 +36,30 @@ def move(x, v, pbest, social, r1, r2, r3, tau, rho, omega, c1, c2, low, high, lo
     """pso.move into ``positions`` and ``velocities`` ``(n, K, 2)``; ``tau`` < 0 without GCPSO.
 
     ``social``: ``(n, K, 2)``, or gbest's ``(1, K, 2)`` for all; ``low`` ... ``upper``: SwarmLimits'
-    values ``(2,)`` (one per axis: they are the same for every waypoint).
+    values ``(2,)`` (one per axis: they are the same for every waypoint). Each particle's 2K
+    coordinates are one flat row.
     """
-    n, k = x.shape[0], x.shape[1]
+    n, e = x.shape[0], 2 * x.shape[1]
+    xf, vf, pf, r1f, r2f = x.reshape((n, e)), v.reshape((n, e)), pbest.reshape((n, e)), r1.reshape((n, e)), \
+        r2.reshape((n, e))
+    sf, r3f = social.reshape((social.shape[0], e)), r3.reshape(r3.size)
+    at_row, speed_row = positions.reshape((n, e)), velocities.reshape((n, e))
+    bounds = np.empty((4, e))  # the limits along a row: x, y, x, y, ...
+    for i in range(e):
+        bounds[0, i], bounds[1, i], bounds[2, i], bounds[3, i] = low[i % 2], high[i % 2], lower[i % 2], upper[i % 2]
     for p in range(n):
-        sp = p if social.shape[0] > 1 else 0
-        for j in range(k):
-            for d in range(2):
-                xi, vi = x[p, j, d], v[p, j, d]
-                if p == tau:  # eq. (5)
-                    w = (pbest[p, j, d] - xi) + omega * vi + rho * (1.0 - 2.0 * r3[j, d])
-                else:  # eq. (3)
-                    w = (omega * vi + (c1 * r1[p, j, d]) * (pbest[p, j, d] - xi)
-                         + (c2 * r2[p, j, d]) * (social[sp, j, d] - xi))
-                w = minimum(maximum(w, low[d]), high[d])
-                moved = xi + w  # eq. (4)
-                at = minimum(maximum(moved, lower[d]), upper[d])
-                positions[p, j, d] = at
-                velocities[p, j, d] = 0.0 if at != moved else w
+        sp = p if sf.shape[0] > 1 else 0
+        for i in range(e):
+            xi, vi = xf[p, i], vf[p, i]
+            if p == tau:  # eq. (5)
+                w = (pf[p, i] - xi) + omega * vi + rho * (1.0 - 2.0 * r3f[i])
+            else:  # eq. (3)
+                w = omega * vi + (c1 * r1f[p, i]) * (pf[p, i] - xi) + (c2 * r2f[p, i]) * (sf[sp, i] - xi)
+            w = _minimum(_maximum(w, bounds[0, i]), bounds[1, i])
+            moved = xi + w  # eq. (4)
+            at = _minimum(_maximum(moved, bounds[2, i]), bounds[3, i])
+            at_row[p, i] = at
+            speed_row[p, i] = 0.0 if at != moved else w
 
 
 @njit(**JIT)
@@ -73,13 +94,28 @@ def personal_bests(positions, terms, free, pbest, pbest_costs, pbest_lengths, pb
 
 
 @njit(**JIT)
-def iteration(x, v, pbest, pbest_costs, pbest_lengths, pbest_free, social, r1, r2, r3, tau, gbest, rho, omega,
-              c1, c2, low, high, lower, upper, start, goal, rects, box, walls, lines_x, lines_y, seams, tolerance,
-              penalty, offset, positions, velocities, terms, free, costs, bests, best_costs, best_lengths, best_free):
+def iteration(x, v, pbest, pbest_costs, pbest_lengths, pbest_free, social, draws, limits, world, walls, tau, gbest,
+              rho, omega, c1, c2, block, numbers, flags):
     """One PSO iteration on PathCost in one call: :func:`move`, the path cost's kernel, then
-    :func:`personal_bests`; returns the leader. The arguments are theirs, in their order."""
-    move(x, v, pbest, social, r1, r2, r3, tau, rho, omega, c1, c2, low, high, lower, upper, positions, velocities)
-    path_terms(positions, start, goal, rects, box, walls, lines_x, lines_y, seams, tolerance, penalty, offset,
-               terms, free)
-    return personal_bests(positions, terms, free, pbest, pbest_costs, pbest_lengths, pbest_free, gbest,
-                          costs, bests, best_costs, best_lengths, best_free)
+    :func:`personal_bests`; returns the leader.
+
+    Packed to keep the call's arguments few (numba's dispatch costs ~0.13 us an array):
+    ``draws``: r1, r2 and r3 one after the other (pso._draws); ``limits`` (4, 2): the move's
+    ``low`` ... ``upper``; ``world``: PathCost.compiled_world's numbers (start, goal, box,
+    tolerance, penalty, offset, seams, obstacles M, seam lines across x, then the lines) and
+    ``walls`` its rectangles (the first M are the obstacles); written: ``block`` (3, n, K, 2)
+    positions, velocities, personal bests; ``numbers`` (6, n) length, collision, bounds, total
+    costs, personal best costs and lengths; ``flags`` (2, n) collision-free, of the personal bests.
+    """
+    n, k = x.shape[0], x.shape[1]
+    size = n * k * 2
+    r1, r2 = draws[:size].reshape((n, k, 2)), draws[size:2 * size].reshape((n, k, 2))
+    r3 = draws[2 * size:2 * size + 2 * k].reshape((k, 2)) if tau >= 0 else r1[0]
+    positions, velocities, bests = block[0], block[1], block[2]
+    move(x, v, pbest, social, r1, r2, r3, tau, rho, omega, c1, c2, limits[0], limits[1], limits[2], limits[3],
+         positions, velocities)
+    m, across_x, lines = int(world[12]), int(world[13]), world[14:]
+    path_terms(positions, world[0:2], world[2:4], walls[:m], world[4:8], walls, lines[:across_x], lines[across_x:],
+               world[11] != 0.0, world[8], world[9], world[10], numbers[:3], flags[0])
+    return personal_bests(positions, numbers[:3], flags[0], pbest, pbest_costs, pbest_lengths, pbest_free, gbest,
+                          numbers[3], bests, numbers[4], numbers[5], flags[1])

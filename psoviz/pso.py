@@ -169,10 +169,10 @@ class SwarmLimits:
     upper: np.ndarray  # its upper corner
 
     @cached_property
-    def per_axis(self) -> tuple[np.ndarray, ...]:
-        """The four limits ``(2,)`` each, one value per axis: what the compiled move takes."""
-        return tuple(np.ascontiguousarray(limit.reshape(-1, 2)[0]) for limit in
-                     (self.velocity_low, self.velocity_high, self.lower, self.upper))
+    def per_axis(self) -> np.ndarray:
+        """The four limits ``(4, 2)``, one value per axis: what the compiled move takes."""
+        return _frozen(np.stack([limit.reshape(-1, 2)[0] for limit in
+                                 (self.velocity_low, self.velocity_high, self.lower, self.upper)]))
 
     @classmethod
     def of(cls, settings: PSOSettings, bounds: np.ndarray, shape: tuple[int, ...]) -> "SwarmLimits":
@@ -343,55 +343,65 @@ def _compiled_move(
     state: SwarmState, settings: PSOSettings, omega: float, limits: SwarmLimits, draws: tuple, subswarms: int,
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`move` by :mod:`psoviz._pso_numba`, on the same random numbers ``draws`` (r1, r2, r3)."""
-    from . import _pso_numba  # numba: imported here, not with the module
-
+    kernels = _pso_numba or _load_pso_kernels()
     x = state.positions
     r1, r2, r3 = draws
     social = _social(state, subswarms)
     social = social[None] if social.ndim == 2 else social
     tau = state.gbest_index if settings.gcpso else -1
     positions, velocities = np.empty_like(x), np.empty_like(x)
-    _pso_numba.move(x, state.velocities, state.pbest_positions, social, r1, r2,
-                    r3 if r3 is not None else np.zeros(x.shape[1:]), tau, float(state.rho), float(omega),
-                    float(settings.c1), float(settings.c2), *limits.per_axis, positions, velocities)
+    kernels.move(x, state.velocities, state.pbest_positions, social, r1, r2,
+                 r3 if r3 is not None else np.zeros(x.shape[1:]), tau, float(state.rho), float(omega),
+                 float(settings.c1), float(settings.c2), *limits.per_axis, positions, velocities)
     return positions, velocities
 
 
 def _compiled_iteration(
     state: SwarmState, settings: PSOSettings, omega: float, limits: SwarmLimits, rng: np.random.Generator,
-    subswarms: int, world: tuple,
+    subswarms: int, world: tuple[np.ndarray, np.ndarray],
 ) -> tuple[np.ndarray, np.ndarray, CostTerms, np.ndarray, Bests]:
     """:func:`move`, the cost and :func:`personal_bests` in one call of :mod:`psoviz._pso_numba`.
 
-    ``world``: the path cost's kernel arguments (``PathCost.compiled_world``). The same random
-    numbers, drawn the same way, and the same bits as the three steps in numpy (measured: 100
-    particles, one call instead of three and ~15 numpy operations, from ~140 to ~XX us a step).
+    ``world``: the path cost's packed kernel arguments (``PathCost.compiled_world``). The same
+    random numbers, drawn the same way, and the same bits as the three steps in numpy.
     """
-    from . import _pso_numba  # numba: imported here, not with the module
-
+    kernels = _pso_numba or _load_pso_kernels()
     x = state.positions
     n = len(x)
-    r1, r2, r3 = _uniforms(x.shape, settings.gcpso, rng)
     social = _social(state, subswarms)
     # gbest's row copied (writeable, as take's rows are): one type of arguments, one kernel to load.
     social = social[None].copy() if social.ndim == 2 else social
-    tau = state.gbest_index if settings.gcpso else -1
-    # One block for the float results, one for the verdicts: fewer allocations than one array each.
-    block, flags = np.empty((3, *x.shape)), np.empty((2, n), dtype=bool)
-    numbers = np.empty((7, n))
-    positions, velocities, bests = block
-    terms, costs, best_costs, best_lengths = numbers[:3], numbers[3], numbers[4], numbers[5]
-    free, best_free = flags
-    leader = _pso_numba.iteration(
+    block, numbers, flags = np.empty((3, *x.shape)), np.empty((6, n)), np.empty((2, n), dtype=bool)
+    leader = kernels.iteration(
         x, state.velocities, state.pbest_positions, state.pbest_costs, state.pbest_lengths,
-        state.pbest_collision_free, social, r1, r2, r3 if r3 is not None else _NO_R3, tau, state.gbest_index,
-        float(state.rho), float(omega), float(settings.c1), float(settings.c2), *limits.per_axis, *world,
-        positions, velocities, terms, free, costs, bests, best_costs, best_lengths, best_free)
-    cost_terms = CostTerms(length=terms[0], collision=terms[1], bounds=terms[2], collision_free=free)
-    return positions, velocities, cost_terms, costs, Bests(bests, best_costs, best_lengths, best_free, leader)
+        state.pbest_collision_free, social, _draws(x.shape, settings.gcpso, rng), limits.per_axis, *world,
+        state.gbest_index if settings.gcpso else -1, state.gbest_index, float(state.rho), float(omega),
+        float(settings.c1), float(settings.c2), block, numbers, flags)
+    # Frozen whole: the views taken from them now are read-only for good (SwarmState leaves them).
+    for array in (block, numbers, flags):
+        array.flags.writeable = False
+    positions, velocities, bests = block
+    length, collision, bounds, costs, best_costs, best_lengths = numbers
+    free, best_free = flags
+    terms = CostTerms(length=length, collision=collision, bounds=bounds, collision_free=free)
+    return positions, velocities, terms, costs, Bests(bests, best_costs, best_lengths, best_free, leader)
 
 
-_NO_R3 = np.zeros((1, 2))  # r3 unused without GCPSO (tau < 0): any float array of two axes
+_pso_numba = None  # psoviz._pso_numba once loaded: numba is imported on first use, not with this module
+
+
+def _load_pso_kernels():
+    global _pso_numba
+    from . import _pso_numba as kernels
+
+    _pso_numba = kernels
+    return kernels
+
+
+def _draws(shape: tuple[int, ...], gcpso: bool, rng: np.random.Generator) -> np.ndarray:
+    """r1 and r2 of eq. (3), each ``shape`` ``(n, K, 2)``, then r3 ``(K, 2)`` of eq. (5) with GCPSO: one draw."""
+    size = math.prod(shape)
+    return rng.random(2 * size + (size // shape[0] if gcpso else 0))
 
 
 def _uniforms(shape: tuple[int, ...], gcpso: bool, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
@@ -400,8 +410,7 @@ def _uniforms(shape: tuple[int, ...], gcpso: bool, rng: np.random.Generator) -> 
     The numbers of one draw each, in the same order, at one call's cost.
     """
     size = math.prod(shape)
-    per_particle = size // shape[0]
-    draws = rng.random(2 * size + (per_particle if gcpso else 0))
+    draws = _draws(shape, gcpso, rng)
     r3 = draws[2 * size :].reshape(shape[1:]) if gcpso else None
     return draws[:size].reshape(shape), draws[size : 2 * size].reshape(shape), r3
 

@@ -63,9 +63,12 @@ class PathCost:
         if compiled is None:
             compiled = _KERNELS in sys.modules or self.tests >= COMPILED_FROM
         self.use_compiled = compiled
-        # What the compiled PSO iteration (pso.step) takes to evaluate this cost in its own call.
-        self.compiled_world = (self.start, self.goal, self.rects, self.box, self.walls, *self.lines, self.seams,
-                               CONTACT_TOLERANCE, float(self.penalty), float(self.infeasible_offset)) if compiled else None
+        # What the compiled PSO iteration (pso.step) takes to evaluate this cost in its own call,
+        # packed as psoviz._pso_numba.iteration reads it: numbers, then the walls.
+        self.compiled_world = None if not compiled else (np.concatenate([
+            self.start, self.goal, self.box,
+            [CONTACT_TOLERANCE, self.penalty, self.infeasible_offset, self.seams, len(self.rects), len(self.lines[0])],
+            *self.lines]), np.ascontiguousarray(self.walls, dtype=float))
         if compiled:
             # Loaded (or compiled, the first time on a machine) here, before a run opens its
             # recordings and counts its time: not inside the first iteration.
