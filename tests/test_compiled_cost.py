@@ -14,7 +14,7 @@ import pytest
 
 import psoviz
 from psoviz.cost import PathCost, continuous
-from psoviz.geometry import seam_length
+from psoviz.geometry import interior_length, seam_length
 from helpers import small_scenario
 
 
@@ -159,3 +159,53 @@ def test_the_compiled_move_gives_numpy_s_bits(monkeypatch: pytest.MonkeyPatch, g
     for numpy_array, compiled_array in zip(*moves):
         np.testing.assert_array_equal(compiled_array, numpy_array)
     assert (moves[0][1] == 0).any() and (np.abs(moves[0][1]) == limits.velocity_high).any()
+
+
+def test_segments_a_few_ulps_short_of_an_obstacle_get_the_numpy_bits() -> None:
+    # Measured: a segment from far away that stops 1-3 ulps short of an edge is, in numpy's
+    # rounding, inside the obstacle by ~1e-15 about one time in nine. The kernel skips rectangles
+    # away from a segment's bounding box, so only beyond a margin (skipping from 0 fails here).
+    rng = np.random.default_rng(11)
+    cost = PathCost(small_scenario(10, 10, "three_obstacles").with_pso(waypoints=2))
+    n = 4000
+    x0, y0, x1, y1 = cost.rects[rng.integers(0, len(cost.rects), n)].T
+    short = rng.integers(1, 4, n) * np.spacing(np.abs(cost.rects).max())
+    side = rng.integers(0, 4, n)  # the edge approached: left, right, bottom, top
+    far = rng.uniform(-40, 0, n)
+
+    def across(lo, hi):
+        return lo + rng.uniform(0.1, 0.9, n) * (hi - lo)
+
+    near = np.stack([np.select([side == 0, side == 1], [x0 - short, x1 + short], across(x0, x1)),
+                     np.select([side == 2, side == 3], [y0 - short, y1 + short], across(y0, y1))], axis=1)
+    away = np.stack([np.select([side == 0, side == 1], [x0 + far, x1 - far], across(x0, x1)),
+                     np.select([side == 2, side == 3], [y0 + far, y1 - far], across(y0, y1))], axis=1)
+    positions = np.stack([away, near], axis=1)  # the segment between the two waypoints
+    assert (interior_length(away[:, None], near[:, None], cost.rects, np.hypot(*(near - away).T)[:, None]) > 0).any()
+    assert_same_terms(cost, positions)
+
+
+@pytest.mark.parametrize(("gcpso", "subswarms"), [(True, 1), (False, 1), (True, 4), (False, 3)])
+def test_the_compiled_iteration_gives_numpy_s_state(gcpso: bool, subswarms: int) -> None:
+    from psoviz import pso
+
+    scenario = small_scenario(300, 50, "trap", gcpso=gcpso, subswarms=subswarms)
+    settings, box = scenario.pso, scenario.free_box()
+    numpy_cost, compiled_cost = PathCost(scenario, compiled=False), PathCost(scenario, compiled=True)
+    state = pso.initialize(settings, numpy_cost, box, scenario.start, scenario.goal, np.random.default_rng(5))
+    rng = np.random.default_rng(6)
+    # Wild velocities and personal bests (clamps, stopped waypoints), ties among the best costs.
+    state = replace(state, velocities=rng.normal(0, 5, state.positions.shape),
+                    pbest_positions=rng.uniform(box[:2] - 3, box[2:] + 3, state.positions.shape),
+                    pbest_costs=np.where(rng.random(300) < 0.3, state.pbest_costs.min(), state.pbest_costs))
+    for _ in range(3):
+        states = [pso.step(state, settings, cost, box, np.random.default_rng(state.iteration))
+                  for cost in (numpy_cost, compiled_cost)]
+        for field in ("positions", "velocities", "costs", "pbest_positions", "pbest_costs", "pbest_lengths",
+                      "pbest_collision_free", "subswarm"):
+            np.testing.assert_array_equal(getattr(states[1], field), getattr(states[0], field), err_msg=field)
+        for name in ("length", "collision", "bounds", "collision_free"):
+            np.testing.assert_array_equal(getattr(states[1].terms, name), getattr(states[0].terms, name))
+        assert states[1].gbest_index == states[0].gbest_index and states[1].events == states[0].events
+        assert not states[1].positions.flags.writeable and not states[1].terms.length.flags.writeable
+        state = states[0]
