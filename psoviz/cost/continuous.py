@@ -42,6 +42,14 @@ _KERNELS = __package__ + "._continuous_numba"
 COMPILED_FROM = 20_000_000
 
 
+def _kernels_cached() -> bool:
+    """Whether numba can keep the compiled kernels between processes (else compiling them would cost
+    each run ~10-50 s: then numpy, the same bits)."""
+    from .. import _numba_support  # numba: imported for a large problem only
+
+    return _numba_support.CACHED
+
+
 class PathCost:
     """Continuous waypoints joined by straight segments."""
 
@@ -61,7 +69,7 @@ class PathCost:
         settings = scenario.pso
         self.tests = settings.particles * settings.iterations * (settings.waypoints + 1) * max(len(self.rects), 1)
         if compiled is None:
-            compiled = _KERNELS in sys.modules or self.tests >= COMPILED_FROM
+            compiled = _KERNELS in sys.modules or (self.tests >= COMPILED_FROM and _kernels_cached())
         self.use_compiled = compiled
         # What the compiled PSO iteration (pso.step) takes to evaluate this cost in its own call,
         # packed as psoviz._pso_numba.iteration reads it: numbers, then the walls.
