@@ -128,6 +128,9 @@ def scaling_row(particles: int, repeats: int, iterations: int = 200) -> list[flo
 def scaling(repeats: int) -> None:
     _numpy_only(False)
     psoviz.plan(psoviz.load_scenario(ROOT / "scenarios" / "three_obstacles.yaml"), seed=0)  # loads the kernels
+    # The machine's load goes with the figures: on a shared machine they are slower and noisier.
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; {repeats} runs of each "
+          f"({max(repeats // 2, 1)} at 10,000), interleaved, medians of ms per iteration")
     print(f"{'particles':>10} {'psoviz ms':>10} {'psoviz ms':>10} {'pyswarms ms':>12} {'ratio':>7} "
           f"{'pyswarms ms':>12} {'ratio':>7}")
     print(f"{'':>10} {'(compiled)':>10} {'(numpy)':>10} {'(numpy cost)':>12} {'':>7} {'(compiled)':>12}")
@@ -136,6 +139,7 @@ def scaling(repeats: int) -> None:
             particles, repeats if particles < 10_000 else max(repeats // 2, 1))
         print(f"{particles:>10} {ours * 1e3:>10.3f} {ours_numpy * 1e3:>10.3f} {numpy_cost * 1e3:>12.3f} "
               f"{numpy_cost / ours:>6.2f}x {compiled_cost * 1e3:>12.3f} {compiled_cost / ours:>6.2f}x", flush=True)
+    print(f"load average {os.getloadavg()[0]:.1f} at the end")
 
 
 def main() -> None:
