@@ -16,9 +16,11 @@ times the optimizers' own work per iteration: the same loop on a trivial cost
     python benchmarks/peer_pyswarms.py --scaling [--repeats 7]
 
 Whole runs instead, by swarm size (three_obstacles, 200 iterations each, no early stop):
-``psoviz.plan`` with the compiled path cost and move, and all in numpy (as before the kernels),
-against GlobalBestPSO on the same cost, once in numpy and once compiled; runs interleaved, medians
-of ms per iteration; the ratios are pyswarms' time over compiled psoviz's.
+``psoviz.plan`` with the compiled iteration (move, path cost and bests in one kernel call), and
+all in numpy (as before the kernels), against GlobalBestPSO on the same cost, once in numpy and
+once compiled; runs interleaved, medians of ms per iteration, wall (the whole ``plan`` over its
+iterations, as before) and CPU (the process's, from the first to the last iteration; pyswarms'
+over its ``optimize``); the ratios are pyswarms' time over compiled psoviz's.
 """
 
 from __future__ import annotations
@@ -44,6 +46,11 @@ SCENARIOS = ("no_obstacle", "one_obstacle", "two_obstacles", "three_obstacles", 
 
 def pyswarms_run(scenario: psoviz.Scenario, seed: int, iterations: int = 200) -> tuple[float, float, bool]:
     """(seconds per iteration, path length, collision-free) of one GlobalBestPSO run."""
+    return _pyswarms(scenario, seed, iterations)[:3]
+
+
+def _pyswarms(scenario: psoviz.Scenario, seed: int, iterations: int) -> tuple[float, float, bool, float]:
+    """:func:`pyswarms_run` and the CPU seconds per iteration."""
     import pyswarms
 
     cost = PathCost(scenario)
@@ -56,12 +63,12 @@ def pyswarms_run(scenario: psoviz.Scenario, seed: int, iterations: int = 200) ->
         n_particles=scenario.pso.particles, dimensions=2 * k,
         options={"c1": 1.49445, "c2": 1.49445, "w": 0.729}, bounds=(lower, upper),
     )
-    began = time.perf_counter()
+    began, cpu = time.perf_counter(), time.process_time()
     _, best = optimizer.optimize(lambda x: cost(x.reshape(len(x), k, 2)).total, iters=iterations, verbose=False)
-    seconds = (time.perf_counter() - began) / iterations
+    seconds, cpu = (time.perf_counter() - began) / iterations, (time.process_time() - cpu) / iterations
     path = cost.paths(best.reshape(1, k, 2))[0]
     inside, outside = path_collision_length(path, scenario.obstacle_bounds(), box)
-    return seconds, float(polyline_length(path)), inside <= CONTACT_TOLERANCE and outside <= CONTACT_TOLERANCE
+    return seconds, float(polyline_length(path)), inside <= CONTACT_TOLERANCE and outside <= CONTACT_TOLERANCE, cpu
 
 
 class _Sphere:
@@ -110,35 +117,56 @@ def _numpy_only(on: bool) -> None:
     pso._COST_KERNELS = continuous._KERNELS
 
 
-def scaling_row(particles: int, repeats: int, iterations: int = 200) -> list[float]:
-    """Median seconds per iteration: psoviz compiled, psoviz numpy, pyswarms on the numpy, on the compiled cost."""
+class _CpuClock:
+    """An observer noting the process's CPU time at the first and the last iteration."""
+
+    def __init__(self) -> None:
+        self.first = self.last = 0.0
+
+    def __call__(self, state: pso.SwarmState) -> None:
+        self.last = time.process_time()
+        if state.iteration == 0:
+            self.first = self.last
+
+
+def scaling_row(particles: int, repeats: int, iterations: int = 200) -> list[list[float]]:
+    """Median seconds per iteration, wall and CPU: psoviz compiled, psoviz numpy, pyswarms on the
+    numpy, on the compiled cost."""
     scenario = psoviz.load_scenario(ROOT / "scenarios" / "three_obstacles.yaml").with_pso(
         particles=particles, iterations=iterations, patience=10**6)
-    times: list[list[float]] = [[], [], [], []]
+    optimum = psoviz.optimum_for(scenario)
+    wall: list[list[float]] = [[], [], [], []]
+    cpu: list[list[float]] = [[], [], [], []]
     for seed in range(repeats):  # interleaved: the machine's load falls on all four alike
         for column, numpy_only in enumerate((False, True)):
             _numpy_only(numpy_only)
-            r = psoviz.plan(scenario, seed=seed)
-            times[column].append(r.seconds / (r.iterations + 1))
-            times[2 + (not numpy_only)].append(pyswarms_run(scenario, seed, iterations)[0])
+            clock = _CpuClock()
+            r = psoviz.plan(scenario, seed=seed, observers=[clock], optimum=optimum)
+            wall[column].append(r.seconds / (r.iterations + 1))
+            cpu[column].append((clock.last - clock.first) / r.iterations)
+            seconds, *_, cpu_seconds = _pyswarms(scenario, seed, iterations)
+            wall[2 + (not numpy_only)].append(seconds)
+            cpu[2 + (not numpy_only)].append(cpu_seconds)
     _numpy_only(False)
-    return [float(np.median(t)) for t in times]
+    return [[float(np.median(t)) for t in times] for times in (wall, cpu)]
 
 
 def scaling(repeats: int) -> None:
     _numpy_only(False)
     psoviz.plan(psoviz.load_scenario(ROOT / "scenarios" / "three_obstacles.yaml"), seed=0)  # loads the kernels
-    # The machine's load goes with the figures: on a shared machine they are slower and noisier.
+    # The machine's load goes with the figures: on a shared machine they are slower and noisier,
+    # the wall times more than the CPU times (each process's own), so both are given.
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; {repeats} runs of each "
-          f"({max(repeats // 2, 1)} at 10,000), interleaved, medians of ms per iteration")
+          f"({max(repeats // 2, 1)} at 10,000), interleaved, medians of ms per iteration, wall | CPU")
     print(f"{'particles':>10} {'psoviz ms':>10} {'psoviz ms':>10} {'pyswarms ms':>12} {'ratio':>7} "
           f"{'pyswarms ms':>12} {'ratio':>7}")
     print(f"{'':>10} {'(compiled)':>10} {'(numpy)':>10} {'(numpy cost)':>12} {'':>7} {'(compiled)':>12}")
     for particles in (100, 1000, 10_000):
-        ours, ours_numpy, numpy_cost, compiled_cost = scaling_row(
-            particles, repeats if particles < 10_000 else max(repeats // 2, 1))
-        print(f"{particles:>10} {ours * 1e3:>10.3f} {ours_numpy * 1e3:>10.3f} {numpy_cost * 1e3:>12.3f} "
-              f"{numpy_cost / ours:>6.2f}x {compiled_cost * 1e3:>12.3f} {compiled_cost / ours:>6.2f}x", flush=True)
+        rows = scaling_row(particles, repeats if particles < 10_000 else max(repeats // 2, 1))
+        for label, (ours, ours_numpy, numpy_cost, compiled_cost) in zip(("wall", "CPU"), rows):
+            print(f"{particles if label == 'wall' else '':>10} {ours * 1e3:>10.3f} {ours_numpy * 1e3:>10.3f} "
+                  f"{numpy_cost * 1e3:>12.3f} {numpy_cost / ours:>6.2f}x {compiled_cost * 1e3:>12.3f} "
+                  f"{compiled_cost / ours:>6.2f}x  {label}", flush=True)
     print(f"load average {os.getloadavg()[0]:.1f} at the end")
 
 
