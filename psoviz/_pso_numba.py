@@ -70,16 +70,17 @@ def personal_bests(positions, terms, free, pbest, pbest_costs, pbest_lengths, pb
     ``terms`` (3, n): length, collision, bounds of ``positions`` (their total is summed in
     CostTerms.total's order); ``gbest``: the current leader, kept on a tie.
     """
-    n = positions.shape[0]
+    n, k = positions.shape[0], positions.shape[1]
     for p in range(n):
         cost = (terms[0, p] + terms[1, p]) + terms[2, p]
         costs[p] = cost
         improved = cost < pbest_costs[p]  # (1); False for NaN, as in numpy
+        source = positions if improved else pbest
+        for j in range(k):  # element by element: slice assignment measured 2x slower here
+            bests[p, j, 0], bests[p, j, 1] = source[p, j, 0], source[p, j, 1]
         if improved:
-            bests[p] = positions[p]
             best_costs[p], best_lengths[p], best_free[p] = cost, terms[0, p], free[p]
         else:
-            bests[p] = pbest[p]
             best_costs[p], best_lengths[p], best_free[p] = pbest_costs[p], pbest_lengths[p], pbest_free[p]
     leader = 0  # (2): np.argmin, the first minimum, or the first NaN if any
     lowest = best_costs[0]
