@@ -209,3 +209,20 @@ def test_the_compiled_iteration_gives_numpy_s_state(gcpso: bool, subswarms: int)
         assert states[1].gbest_index == states[0].gbest_index and states[1].events == states[0].events
         assert not states[1].positions.flags.writeable and not states[1].terms.length.flags.writeable
         state = states[0]
+
+
+def test_without_a_writable_cache_the_kernels_go_uncached_with_a_warning(monkeypatch: pytest.MonkeyPatch) -> None:
+    from psoviz import _numba_support
+
+    def no_locator(**options):  # what numba's njit(cache=True) does with no writable cache directory
+        def decorate(function):
+            raise RuntimeError(f"cannot cache function {function.__name__!r}: no locator available for file")
+        return decorate
+
+    monkeypatch.setattr(_numba_support, "njit", no_locator)
+    with pytest.warns(RuntimeWarning, match="numba cannot cache its kernels.*NUMBA_CACHE_DIR"):
+        assert _numba_support._cache_found() is False
+    monkeypatch.setattr(_numba_support, "CACHED", False)
+    monkeypatch.setattr(continuous, "_KERNELS", "psoviz.cost.not_loaded")
+    big = PathCost(small_scenario(10_000, 300))
+    assert big.tests >= continuous.COMPILED_FROM and not big.use_compiled and big.compiled_world is None
