@@ -39,6 +39,8 @@ _KERNELS = __package__ + "._continuous_numba"
 # recordings, 3 runs each): 100 particles (8e5 tests) 0.92-0.99 s in numpy vs 1.43-1.66 s with
 # the kernels; 10,000 particles (8e7) 7.0-10.6 s vs 4.5-5.3 s. Once loaded the kernels always run:
 # they give the numpy code's bits exactly, so which one ran never shows in a recording.
+# With the whole iteration in one kernel call (pso._compiled_iteration) a test saves 30-60 ns of
+# CPU (peer_pyswarms --scaling: 10,000 and 100 particles), so the load pays from 1.3-2.5e7 tests.
 COMPILED_FROM = 20_000_000
 
 
