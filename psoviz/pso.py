@@ -34,6 +34,7 @@ import math
 import sys
 from dataclasses import dataclass, replace
 from functools import cached_property
+from types import ModuleType
 from typing import NamedTuple
 
 import numpy as np
@@ -390,7 +391,8 @@ def _compiled_iteration(
 _pso_numba = None  # psoviz._pso_numba once loaded: numba is imported on first use, not with this module
 
 
-def _load_pso_kernels():
+def _load_pso_kernels() -> ModuleType:
+    """Import :mod:`psoviz._pso_numba` once (and numba with it); later calls find it in ``_pso_numba``."""
     global _pso_numba
     from . import _pso_numba as kernels
 

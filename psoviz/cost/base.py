@@ -44,7 +44,8 @@ class SwarmCost(Protocol):
     """What the PSO core needs from a cost: paths to show and terms to minimize.
 
     Costs may also offer ``encode(path, K)``, the waypoints that stand for a given
-    path (for ``init: expert``).
+    path (for ``init: expert``), and ``compiled_world``: None, or the packed arguments of the
+    compiled path cost's kernel, with which ``pso.step`` does a whole iteration in one call.
     """
 
     def paths(self, positions: np.ndarray) -> np.ndarray:
