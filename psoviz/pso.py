@@ -38,7 +38,7 @@ import math
 import sys
 from dataclasses import dataclass, field, replace
 from functools import cached_property
-from types import MappingProxyType
+from types import MappingProxyType, ModuleType
 from typing import Mapping, NamedTuple
 
 import numpy as np
@@ -187,6 +187,12 @@ class SwarmLimits:
     lower: np.ndarray  # the box's lower corner
     upper: np.ndarray  # its upper corner
 
+    @cached_property
+    def per_axis(self) -> np.ndarray:
+        """The four limits ``(4, 2)``, one value per axis: what the compiled move takes."""
+        return _frozen(np.stack([limit.reshape(-1, 2)[0] for limit in
+                                 (self.velocity_low, self.velocity_high, self.lower, self.upper)]))
+
     @classmethod
     def of(cls, settings: PSOSettings, bounds: np.ndarray, shape: tuple[int, ...]) -> "SwarmLimits":
         box = np.asarray(bounds, dtype=float)
@@ -318,15 +324,20 @@ def step(
         limits = SwarmLimits.of(settings, bounds, state.positions.shape)
     omega = settings.inertia(state.iteration)
     subswarms = int(state.subswarm.max()) + 1
-    positions, velocities = move(state, settings, omega, limits, rng, subswarms)
     restarted = _stuck_islands(state, settings, subswarms)
-    if restarted is not None:
-        positions, velocities = _restart(restarted, positions, velocities, settings, cost, bounds, rng)
-        # Forgotten personal bests: eq. (1) takes the fresh position whatever its cost.
-        state = replace(state, pbest_costs=np.where(restarted, np.inf, state.pbest_costs))
-    terms = cost(positions)
-    costs = terms.total
-    bests = personal_bests(state, positions, terms, costs)
+    world = getattr(cost, "compiled_world", None)
+    if world is not None and restarted is None:  # the compiled path cost: the whole iteration in one kernel call
+        positions, velocities, terms, costs, bests = _compiled_iteration(
+            state, settings, omega, limits, rng, subswarms, world)
+    else:  # numpy's (the same bits), and a restart's: fresh paths drawn between the move and the cost
+        positions, velocities = move(state, settings, omega, limits, rng, subswarms)
+        if restarted is not None:
+            positions, velocities = _restart(restarted, positions, velocities, settings, cost, bounds, rng)
+            # Forgotten personal bests: eq. (1) takes the fresh position whatever its cost.
+            state = replace(state, pbest_costs=np.where(restarted, np.inf, state.pbest_costs))
+        terms = cost(positions)
+        costs = terms.total
+        bests = personal_bests(state, positions, terms, costs)
     successes, failures, events = leader_record(state, bests)
     if restarted is not None:
         islands = len(np.unique(state.subswarm[restarted]))
@@ -424,19 +435,66 @@ def _compiled_move(
     state: SwarmState, settings: PSOSettings, omega: float, limits: SwarmLimits, draws: tuple, subswarms: int,
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`move` by :mod:`psoviz._pso_numba`, on the same random numbers ``draws`` (r1, r2, r3)."""
-    from . import _pso_numba  # numba: imported here, not with the module
-
+    kernels = _pso_numba or _load_pso_kernels()
     x = state.positions
     r1, r2, r3 = draws
     social = _social(state, subswarms)
     social = social[None] if social.ndim == 2 else social
     tau = state.gbest_index if settings.gcpso else -1
     positions, velocities = np.empty_like(x), np.empty_like(x)
-    _pso_numba.move(x, state.velocities, state.pbest_positions, social, r1, r2,
-                    r3 if r3 is not None else np.zeros(x.shape[1:]), tau, float(state.rho), float(omega),
-                    float(settings.c1), float(settings.c2), limits.velocity_low, limits.velocity_high,
-                    limits.lower, limits.upper, positions, velocities)
+    kernels.move(x, state.velocities, state.pbest_positions, social, r1, r2,
+                 r3 if r3 is not None else np.zeros(x.shape[1:]), tau, float(state.rho), float(omega),
+                 float(settings.c1), float(settings.c2), *limits.per_axis, positions, velocities)
     return positions, velocities
+
+
+def _compiled_iteration(
+    state: SwarmState, settings: PSOSettings, omega: float, limits: SwarmLimits, rng: np.random.Generator,
+    subswarms: int, world: tuple[np.ndarray, np.ndarray],
+) -> tuple[np.ndarray, np.ndarray, CostTerms, np.ndarray, Bests]:
+    """:func:`move`, the cost and :func:`personal_bests` in one call of :mod:`psoviz._pso_numba`.
+
+    ``world``: the path cost's packed kernel arguments (``PathCost.compiled_world``). The same
+    random numbers, drawn the same way, and the same bits as the three steps in numpy.
+    """
+    kernels = _pso_numba or _load_pso_kernels()
+    x = state.positions
+    n = len(x)
+    social = _social(state, subswarms)
+    # gbest's row copied (writeable, as take's rows are): one type of arguments, one kernel to load.
+    social = social[None].copy() if social.ndim == 2 else social
+    block, numbers, flags = np.empty((3, *x.shape)), np.empty((6, n)), np.empty((2, n), dtype=bool)
+    leader = kernels.iteration(
+        x, state.velocities, state.pbest_positions, state.pbest_costs, state.pbest_lengths,
+        state.pbest_collision_free, social, _draws(x.shape, settings.gcpso, rng), limits.per_axis, *world,
+        state.gbest_index if settings.gcpso else -1, state.gbest_index, float(state.rho), float(omega),
+        float(settings.c1), float(settings.c2), block, numbers, flags)
+    # Frozen whole: the views taken from them now are read-only for good (SwarmState leaves them).
+    for array in (block, numbers, flags):
+        array.flags.writeable = False
+    positions, velocities, bests = block
+    length, collision, bounds, costs, best_costs, best_lengths = numbers
+    free, best_free = flags
+    terms = CostTerms(length=length, collision=collision, bounds=bounds, collision_free=free)
+    return positions, velocities, terms, costs, Bests(bests, best_costs, best_lengths, best_free, leader)
+
+
+_pso_numba = None  # psoviz._pso_numba once loaded: numba is imported on first use, not with this module
+
+
+def _load_pso_kernels() -> ModuleType:
+    """Import :mod:`psoviz._pso_numba` once (and numba with it); later calls find it in ``_pso_numba``."""
+    global _pso_numba
+    from . import _pso_numba as kernels
+
+    _pso_numba = kernels
+    return kernels
+
+
+def _draws(shape: tuple[int, ...], gcpso: bool, rng: np.random.Generator) -> np.ndarray:
+    """r1 and r2 of eq. (3), each ``shape`` ``(n, K, 2)``, then r3 ``(K, 2)`` of eq. (5) with GCPSO: one draw."""
+    size = math.prod(shape)
+    return rng.random(2 * size + (size // shape[0] if gcpso else 0))
 
 
 def _uniforms(shape: tuple[int, ...], gcpso: bool, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
@@ -445,8 +503,7 @@ def _uniforms(shape: tuple[int, ...], gcpso: bool, rng: np.random.Generator) -> 
     The numbers of one draw each, in the same order, at one call's cost.
     """
     size = math.prod(shape)
-    per_particle = size // shape[0]
-    draws = rng.random(2 * size + (per_particle if gcpso else 0))
+    draws = _draws(shape, gcpso, rng)
     r3 = draws[2 * size :].reshape(shape[1:]) if gcpso else None
     return draws[:size].reshape(shape), draws[size : 2 * size].reshape(shape), r3
 

@@ -39,7 +39,17 @@ _KERNELS = __package__ + "._continuous_numba"
 # recordings, 3 runs each): 100 particles (8e5 tests) 0.92-0.99 s in numpy vs 1.43-1.66 s with
 # the kernels; 10,000 particles (8e7) 7.0-10.6 s vs 4.5-5.3 s. Once loaded the kernels always run:
 # they give the numpy code's bits exactly, so which one ran never shows in a recording.
+# With the whole iteration in one kernel call (pso._compiled_iteration) a test saves 30-60 ns of
+# CPU (peer_pyswarms --scaling: 10,000 and 100 particles), so the load pays from 1.3-2.5e7 tests.
 COMPILED_FROM = 20_000_000
+
+
+def _kernels_cached() -> bool:
+    """Whether numba can keep the compiled kernels between processes (else compiling them would cost
+    each run ~10-50 s: then numpy, the same bits)."""
+    from .. import _numba_support  # numba: imported for a large problem only
+
+    return _numba_support.CACHED
 
 
 class PathCost:
@@ -61,8 +71,14 @@ class PathCost:
         settings = scenario.pso
         self.tests = settings.particles * settings.iterations * (settings.waypoints + 1) * max(len(self.rects), 1)
         if compiled is None:
-            compiled = _KERNELS in sys.modules or self.tests >= COMPILED_FROM
+            compiled = _KERNELS in sys.modules or (self.tests >= COMPILED_FROM and _kernels_cached())
         self.use_compiled = compiled
+        # What the compiled PSO iteration (pso.step) takes to evaluate this cost in its own call,
+        # packed as psoviz._pso_numba.iteration reads it: numbers, then the walls.
+        self.compiled_world = None if not compiled else (np.concatenate([
+            self.start, self.goal, self.box,
+            [CONTACT_TOLERANCE, self.penalty, self.infeasible_offset, self.seams, len(self.rects), len(self.lines[0])],
+            *self.lines]), np.ascontiguousarray(self.walls, dtype=float))
         if compiled:
             # Loaded (or compiled, the first time on a machine) here, before a run opens its
             # recordings and counts its time: not inside the first iteration.
