@@ -111,8 +111,13 @@ def states(scenario: psoviz.Scenario) -> str:
     return digest.hexdigest()
 
 
-def test_a_run_is_the_same_with_the_compiled_cost_and_with_numpy(monkeypatch: pytest.MonkeyPatch) -> None:
-    scenario = small_scenario(60, 80, "trap")
+@pytest.mark.parametrize("scenario", [
+    small_scenario(60, 80, "trap"),
+    # Islands of five still colliding every five iterations: steps that restart some of them.
+    small_scenario(40, 40, "narrow_gap", subswarms=8, merge_fraction=0.9, restart_every=5),
+], ids=["trap", "restarts"])
+def test_a_run_is_the_same_with_the_compiled_cost_and_with_numpy(monkeypatch: pytest.MonkeyPatch,
+                                                                 scenario: psoviz.Scenario) -> None:
     monkeypatch.setattr(continuous, "COMPILED_FROM", 0)
     compiled = states(scenario)
     monkeypatch.setattr(continuous, "COMPILED_FROM", 10**30)
