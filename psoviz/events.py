@@ -28,6 +28,7 @@ class EventKind(enum.Enum):
     RHO_DOUBLED = "perturbation succeeded"  # GCPSO: rho doubled after s_c successes
     RHO_HALVED = "perturbation failed"  # GCPSO: rho halved after f_c failures
     MERGE = "merge"  # the sub-swarms join one gbest swarm
+    REFINE = "refine"  # island leaders' paths improved by the local refinement (one waypoint moved)
     RESTART = "restart"  # sub-swarms without a collision-free path start again from fresh paths
     STAGNATION = "stagnation"  # no improvement above epsilon for `patience` iterations
     STOP = "stop"  # the run's last state (its reason: SwarmState.stop_reason)
@@ -42,6 +43,7 @@ LEVELS: dict[EventKind, Level] = {
     EventKind.RHO_HALVED: Level.DEBUG,
     EventKind.MERGE: Level.INFO,
     EventKind.RESTART: Level.INFO,
+    EventKind.REFINE: Level.DEBUG,  # routine: every few iterations of a run
     EventKind.STAGNATION: Level.WARNING,
     EventKind.STOP: Level.INFO,
     EventKind.RUN_COMPLETE: Level.INFO,

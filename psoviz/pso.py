@@ -46,6 +46,7 @@ import numpy as np
 from .cost.base import CostTerms, SwarmCost
 from .events import Event, EventKind
 from .geometry import segment_lengths
+from .refinement import obstacle_corners, refine
 from .scenario import PSOSettings
 
 __all__ = ["SwarmLimits", "SwarmState", "initialize", "leader_record", "mark_stopped", "personal_bests", "step", "stop_reason"]
@@ -91,6 +92,7 @@ class SwarmState:
     subswarm: np.ndarray | None = None  # (n,) the island of each particle, all 0 once merged
     stop_reason: str | None = None  # set on the run's last state: "iteration limit" or "converged"
     pbest_collision_free: np.ndarray | None = None  # (n,) bool: the cost's verdict on each personal best
+    refinements: int = 0  # leader paths the local refinement improved so far (psoviz.refinement)
     # Any other per-iteration numbers by name (a user loop's own metrics, see psoviz.Recording):
     # recorded as time series beside the metrics. Read-only; psoviz's planner leaves it empty.
     extras: Mapping[str, float] = field(default_factory=lambda: _NO_EXTRAS)
@@ -338,7 +340,9 @@ def step(
         terms = cost(positions)
         costs = terms.total
         bests = personal_bests(state, positions, terms, costs)
+    bests, refine_events, refined = _refinement(state, bests, settings, cost, subswarms)
     successes, failures, events = leader_record(state, bests)
+    events += refine_events
     if restarted is not None:
         islands = len(np.unique(state.subswarm[restarted]))
         events.append(Event(EventKind.RESTART,
@@ -362,8 +366,39 @@ def step(
         terms=terms, pbest_positions=bests.positions, pbest_costs=bests.costs, pbest_lengths=bests.lengths,
         pbest_collision_free=bests.collision_free,
         gbest_index=bests.leader, inertia=omega, rho=rho, successes=successes, failures=failures,
-        stall=stall, events=tuple(events), subswarm=subswarm,
+        stall=stall, events=tuple(events), subswarm=subswarm, refinements=state.refinements + refined,
     )
+
+
+def _refinement(
+    state: SwarmState, bests: Bests, settings: PSOSettings, cost: SwarmCost, subswarms: int,
+) -> tuple[Bests, list[Event], int]:
+    """``bests`` with each island leader's personal best locally refined (:mod:`psoviz.refinement`).
+
+    Also the refinement's event and how many leaders it improved.
+    Every ``refine_every`` iterations. Only lowers personal-best costs, so eq. (1) still holds;
+    eq. (2) picks the global best again (a tie keeps the leader).
+    """
+    every = settings.refine_every
+    if not every or (state.iteration + 1) % every or settings.mode != "continuous":
+        return bests, [], 0
+    leaders = _leaders(bests.costs, subswarms)
+    refined = refine(bests.positions[leaders], bests.costs[leaders], cost, obstacle_corners(cost))
+    if not refined.improved.any():
+        return bests, [], 0
+    chosen = leaders[refined.improved]
+    positions, costs = bests.positions.copy(), bests.costs.copy()
+    lengths, free = bests.lengths.copy(), bests.collision_free.copy()
+    positions[chosen] = refined.positions[refined.improved]
+    costs[chosen] = refined.costs[refined.improved]
+    lengths[chosen] = refined.lengths[refined.improved]
+    free[chosen] = refined.collision_free[refined.improved]
+    leader = int(costs.argmin())
+    if costs[bests.leader] <= costs[leader]:
+        leader = bests.leader
+    text = (f"refine: {len(chosen)} leaders' paths improved by moving one waypoint, "
+            f"best cost {float(bests.costs[bests.leader]):.6g} -> {float(costs[leader]):.6g}")
+    return Bests(positions, costs, lengths, free, leader), [Event(EventKind.REFINE, text)], len(chosen)
 
 
 def _stuck_islands(state: SwarmState, settings: PSOSettings, subswarms: int) -> np.ndarray | None:

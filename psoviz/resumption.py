@@ -45,7 +45,8 @@ __all__ = ["FIXED_SETTINGS", "MID_RUN_SETTINGS", "Parent", "fork_stem", "parse_s
 # rho is the GCPSO radius the run starts with: changed, the radius restarts there at rho x the
 # world's extent. iterations also moves the inertia schedule (linear to the new limit).
 MID_RUN_SETTINGS = ("iterations", "inertia", "c1", "c2", "gcpso", "rho", "success_threshold", "failure_threshold",
-                    "velocity_clamp", "epsilon", "patience", "merge_fraction", "merge_share", "restart_every")
+                    "velocity_clamp", "epsilon", "patience", "merge_fraction", "merge_share", "restart_every",
+                    "refine_every")
 # The others, and why they cannot change mid-run (tests/test_resume.py checks that every setting is in one).
 FIXED_SETTINGS: dict[str, str] = {
     "particles": "the swarm's size is the recorded state's",

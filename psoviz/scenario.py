@@ -81,6 +81,10 @@ class PSOSettings:
     # An island still without a collision-free path after each restart_every iterations starts again
     # from fresh random paths (never the island holding the global best); 0: never.
     restart_every: int = setting(30, "count", minimum=0)
+    # Every refine_every iterations each island's leader (after the merge: the global best) tries
+    # its best one-waypoint change, onto a nearby obstacle corner or between its neighbours, kept
+    # if the path cost drops (psoviz/refinement.py, event "refine: ..."); 0: never.
+    refine_every: int = setting(10, "count", minimum=0)
     mode: str = setting("continuous", "choice", choices=MODES)  # "continuous" waypoints or paper's "cells"
     init: str = setting("random", "choice", choices=INITIALIZATIONS)  # "random" or "expert" (seeded by the exact optimum)
     seed: int = setting(0, "count", minimum=0, maximum=2**63 - 1)

@@ -105,7 +105,7 @@ def test_every_pso_setting_either_changes_mid_run_or_says_why_it_cannot() -> Non
 MID_RUN_VALUES = {"iterations": 70, "inertia": {"start": 0.8, "end": 0.3}, "c1": 1.7, "c2": 2.0, "gcpso": False,
                   "rho": 0.3, "success_threshold": 3, "failure_threshold": 2, "velocity_clamp": 0.1,
                   "epsilon": 0.5, "patience": 5, "merge_fraction": 0.2, "merge_share": False,
-                  "restart_every": 3}
+                  "restart_every": 3, "refine_every": 1}
 
 
 @pytest.fixture(scope="module")
@@ -127,8 +127,11 @@ def test_each_setting_that_may_change_mid_run_forks_the_run(parents, original, k
     differs = [a.iteration for a, b in zip(seen, original)
                if not (np.array_equal(a.positions, b.positions) and a.rho == b.rho and a.inertia == b.inertia
                        and a.stall == b.stall and len(a.events) == len(b.events))]
-    # This run's global best never improves twice in a row: s_c (success_threshold) never comes into play.
-    assert differs or len(seen) != len(original) or key == "success_threshold", f"{key} changed nothing"
+    # This run's global best never improves twice in a row: s_c (success_threshold) never comes into play;
+    # its refinement (refine_every) leaves no island colliding after iteration 10: none restarts
+    # (restart_every), whatever the value; tests/test_swarm_search.py pins the restarts.
+    assert differs or len(seen) != len(original) or key in ("success_threshold", "restart_every"), \
+        f"{key} changed nothing"
     assert min(differs or [len(original)]) >= at
 
 

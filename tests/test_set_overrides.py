@@ -19,7 +19,7 @@ THREE = SCENARIOS / "three_obstacles.yaml"
 VALUES = {"particles": "37", "iterations": "12", "waypoints": "5", "inertia": "{start: 0.8, end: 0.2}", "c1": "1.7",
           "c2": "1.3", "gcpso": "false", "rho": "0.2", "success_threshold": "7", "failure_threshold": "3",
           "velocity_clamp": "0.15", "epsilon": "1.0e-6", "patience": "9", "penalty": "50", "infeasible_offset": "10",
-          "subswarms": "4", "merge_fraction": "0.5", "merge_share": "false", "restart_every": "0", "mode": "cells", "init": "expert",
+          "subswarms": "4", "merge_fraction": "0.5", "merge_share": "false", "restart_every": "0", "refine_every": "0", "mode": "cells", "init": "expert",
           "seed": "4"}
 
 

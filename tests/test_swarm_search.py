@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from psoviz import load_scenario, parse_scenario, plan, pso
+from psoviz import load_scenario, parse_scenario, plan, pso, refinement
 from psoviz.cost import make_cost
 from psoviz.events import EventKind
 
@@ -53,7 +53,8 @@ def run_states(scenario):
 
 def test_an_island_still_colliding_starts_again_from_fresh_paths_and_the_leaders_island_never_does():
     scenario = load_scenario(SCENARIOS / "narrow_gap.yaml").with_pso(
-        particles=40, iterations=40, subswarms=8, merge_fraction=0.9, restart_every=5)
+        particles=40, iterations=40, subswarms=8, merge_fraction=0.9, restart_every=5,
+        refine_every=0)  # a refinement on a restart's iteration would move the fresh leaders' pbests
     states = run_states(scenario)
     restarts = [s for s in states if any(e.kind is EventKind.RESTART for e in s.events)]
     assert restarts, "some island of five particles should still collide after five iterations"
@@ -83,3 +84,43 @@ def test_the_merged_swarm_refines_with_gcpsos_initial_radius():
     initial = scenario.pso.rho * float(np.ptp(scenario.free_box().reshape(2, 2), axis=0).max())
     assert states[merged.iteration - 1].rho < initial  # the islands' perturbations shrank it
     assert merged.rho == pytest.approx(initial)
+
+
+# Two walls meeting corner to corner at (5, 5) close the lower-left room: its only way out is
+# through that point (legal: a path may pass through a corner), a passage of zero width.
+PINCH = {
+    "name": "pinch", "grid": [10, 10], "start": [4.5, 1.0], "goal": [9.0, 5.5],
+    "obstacles": [{"center": [2.5, 6.5], "size": [5, 3]}, {"center": [6.5, 2.5], "size": [3, 5]}],
+}
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_refinement_threads_a_point_where_two_obstacles_touch(seed):
+    scenario = parse_scenario(PINCH, source="pinch").with_pso(particles=40, iterations=100)
+    states = run_states(scenario.with_pso(seed=seed))
+    assert states[-1].gbest_collision_free
+    last = states[-1]
+    assert last.refinements == sum(int(e.split()[1]) for s in states for e in s.events if e.kind is EventKind.REFINE)
+    assert last.refinements > 0
+    without = plan(scenario.with_pso(seed=seed, refine_every=0))
+    assert not without.collision_free  # the swarm alone reaches the point only by chance
+    assert plan(scenario.with_pso(seed=seed)).gap_percent < 1.0
+
+
+def test_a_refinement_moves_one_waypoint_onto_the_corner_a_path_wraps_and_only_if_the_cost_drops():
+    scenario = parse_scenario(PINCH, source="pinch")
+    cost = make_cost(scenario)
+    corners = refinement.obstacle_corners(cost)
+    # Eight waypoints on the way out of the room, the fourth 0.05 off the pinch: it collides.
+    path = np.linspace([4.5, 1.0], [9.0, 5.5], 10)[1:-1]
+    path[:4] = np.linspace([4.6, 2.0], [4.95, 4.95], 4)
+    path[4:] = np.linspace([6.0, 5.1], [8.5, 5.4], 4)
+    before = cost(path[None])
+    assert not before.collision_free[0]
+    refined = refinement.refine(path[None], before.total, cost, corners)
+    assert refined.improved[0] and refined.collision_free[0]
+    moved = np.flatnonzero(np.any(refined.positions[0] != path, axis=1))
+    assert moved.tolist() == [3] and np.allclose(refined.positions[0, 3], [5.0, 5.0])
+    again = refinement.refine(refined.positions, refined.costs, cost, corners)
+    assert again.costs[0] <= refined.costs[0]
+    assert not refinement.refine(refined.positions, refined.costs - 1e3, cost, corners).improved[0]

@@ -20,7 +20,7 @@ PACKAGE = ROOT / "psoviz"
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("core", ("errors", "events", "interrupts", "text", "untrusted", "budget", "validation", "scenario",
               "scenario_yaml", "geometry", "grid", "cost", "visibility", "_numba_support", "_visibility_numba",
-              "reference", "_pso_numba", "pso", "optimizers", "planner", "_version")),
+              "reference", "_pso_numba", "refinement", "pso", "optimizers", "planner", "_version")),
     ("formats", ("outputs", "rerun_binary", "formats")),
     ("viewer", ("children", "render")),
     ("workflows", ("run", "resumption", "sweep", "gallery", "testing", "pytest_plugin", "notebook", "user_states",

@@ -265,6 +265,7 @@ class Encoders:
             path=np.asarray(path, float).ravel().tolist(),
             collision_free=state.gbest_collision_free,
             inertia=float(state.inertia), successes=state.successes, failures=state.failures, stall=state.stall,
+            refinements=state.refinements,
         ).SerializeToString()
 
     def metrics(self, state: SwarmState) -> bytes:

@@ -108,6 +108,7 @@ PROTO_MESSAGES: dict[str, tuple[tuple[str, int, str], ...]] = {
         ("successes", 10, "uint32"),
         ("failures", 11, "uint32"),
         ("stall", 12, "uint32"),
+        ("refinements", 13, "uint32"),  # leader paths the local refinement has improved so far in the run
     ),
     "Metrics": (
         ("iteration", 1, "uint32"),

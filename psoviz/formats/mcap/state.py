@@ -5,7 +5,7 @@ complete :class:`~psoviz.pso.SwarmState` and the random generator's state after 
 three messages of that iteration:
 
 * ``/psoviz/swarm``: positions, velocities, costs and their terms, the personal bests;
-* ``/psoviz/gbest``: tau, inertia, rho, the GCPSO counters and the stall counter;
+* ``/psoviz/gbest``: tau, inertia, rho, the GCPSO counters, the stall counter and the refinements so far;
 * ``/psoviz/state`` (``psoviz.State``): the rest, and numpy's ``bit_generator.state``.
 
 :data:`RECORDED` says where each field of SwarmState is; a field that is in neither it nor
@@ -51,6 +51,7 @@ RECORDED: dict[str, str] = {
     "successes": f"{S.TOPIC_GBEST} successes",
     "failures": f"{S.TOPIC_GBEST} failures",
     "stall": f"{S.TOPIC_GBEST} stall",
+    "refinements": f"{S.TOPIC_GBEST} refinements",
     "events": f"{S.TOPIC_STATE} events",
     "subswarm": f"{S.TOPIC_STATE} subswarm",
     "stop_reason": f"{S.TOPIC_STATE} stop_reason",
@@ -98,7 +99,7 @@ def restore_state(
         pbest_lengths=swarm["pbest_lengths"], gbest_index=int(gbest["index"]), inertia=float(gbest["inertia"]),
         rho=float(gbest["rho"]), successes=int(gbest["successes"]), failures=int(gbest["failures"]),
         stall=int(gbest["stall"]), events=events, subswarm=subswarm, stop_reason=state["stop_reason"] or None,
-        pbest_collision_free=pbest_free,
+        pbest_collision_free=pbest_free, refinements=int(gbest.get("refinements", 0)),
     )
     generator = json.loads(state["generator"]) if state["generator"] else None
     return restored, generator
