@@ -18,7 +18,11 @@ refines the winning path, and GCPSO's radius rho starts again from its initial v
 The global best is always the best of all particles. During the island phase, every
 ``restart_every`` iterations an island whose best path still collides starts again from
 fresh random paths (event ``"restart: ..."``), so five particles that fell into a dead end
-do not stay there while the other islands settle.
+do not stay there while the other islands settle. Every ``refine_every`` iterations each
+island's leader (after the merge, the global best) tries its best one-waypoint change onto a
+nearby obstacle corner or between its neighbours (:mod:`psoviz.refinement`, event
+``"refine: ..."``), so a point where two obstacles touch, the only way through of some worlds,
+is reached by design rather than by chance.
 
 Usage::
 
@@ -377,7 +381,10 @@ def _refinement(
 
     Also the refinement's event and how many leaders it improved.
     Every ``refine_every`` iterations. Only lowers personal-best costs, so eq. (1) still holds;
-    eq. (2) picks the global best again (a tie keeps the leader).
+    eq. (2) picks the global best again (a tie keeps the leader). After the merge too: a path
+    through a point where obstacles touch is pulled tight only this way (any perturbation of its
+    waypoint there collides); measured, islands only left such worlds 2-6 % above the optimum.
+    The price: no_obstacle ends 1e-6 to 1e-4 % above it rather than 1e-10 % (benchmarks/quality.py).
     """
     every = settings.refine_every
     if not every or (state.iteration + 1) % every or settings.mode != "continuous":
