@@ -10,6 +10,7 @@ from typing import Iterable, Sequence
 from ..outputs import write_atomically
 from ..errors import InputError
 from ..formats.rrd.blueprint import VIEWS
+from ..formats.rrd.comparison_blueprint import COMPARISON_VIEWS
 from ..formats.rrd.recording_info import RecordingInfo, check_iteration, read_recording_info
 from .viewer import DEFAULT_SIZE, Viewer, check_size, pillow
 
@@ -19,7 +20,7 @@ __all__ = ["animate", "frame_iterations", "make_gif", "render"]
 def render(
     recording: str | Path,
     out_dir: str | Path,
-    views: Iterable[str] = VIEWS,
+    views: Iterable[str] | None = None,
     iteration: int | None = None,
     size: tuple[int, int] = DEFAULT_SIZE,
     *,
@@ -28,27 +29,54 @@ def render(
     """Write one PNG per view of ``recording`` at ``iteration`` (None: the last), ``size`` pixels.
 
     Files are named ``<recording stem>-<view>.png`` (``-<iteration>`` added when one is
-    given) in ``out_dir``, created if needed. Views: ``"2d"`` the map from above, ``"3d"``
-    blocks and paths from the start's corner, ``"metrics"`` gbest length against the optimum.
+    given) in ``out_dir``, created if needed. Views (None: all of the recording's): of a run,
+    ``"2d"`` the map from above, ``"3d"`` blocks and paths from the start's corner,
+    ``"metrics"`` gbest length against the optimum; of a comparison (``psoviz compare``),
+    ``"paths"`` every global best over the map, ``"costs"`` the global-best cost curves,
+    ``"swarms"`` the swarms side by side.
     """
-    views = list(views)
-    for view in views:
-        if view not in VIEWS:
-            raise InputError(f"unknown view {view!r}: expected one of {', '.join(VIEWS)}")
-    if not views:
-        raise InputError("views: expected at least one of " + ", ".join(VIEWS))
-    size = check_size(size)
     recording = Path(recording)
     info = read_recording_info(recording)
+    known = COMPARISON_VIEWS if info.comparison is not None else VIEWS
+    views = list(known if views is None else views)
+    for view in views:
+        if view not in known:
+            kind = "a comparison recording" if info.comparison is not None else "a run's recording"
+            raise InputError(f"unknown view {view!r} for {kind}: expected one of {', '.join(known)}")
+    if not views:
+        raise InputError("views: expected at least one of " + ", ".join(known))
+    size = check_size(size)
     check_iteration(info, iteration, recording)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     suffix = "" if iteration is None else f"-{iteration}"
     written = []
     for view in dict.fromkeys(views):
+        out = out_dir / f"{recording.stem}-{view}{suffix}.png"
+        if view == "swarms":
+            written.append(write_atomically(out, _swarms(recording, info, size, iteration, timeout)))
+            continue
         with Viewer(recording, view, size, info=info, timeout=timeout) as viewer:
-            written.append(viewer.save(out_dir / f"{recording.stem}-{view}{suffix}.png", iteration))
+            written.append(viewer.save(out, iteration))
     return written
+
+
+def _swarms(recording: Path, info: RecordingInfo, size: tuple[int, int], iteration: int | None,
+            timeout: float) -> bytes:
+    """The contenders' swarms side by side: one shot of each, ``size`` split between them, joined."""
+    Image = pillow("the swarms side by side")
+    names = info.comparison.contenders if info.comparison is not None else ()
+    width = max(64, size[0] // max(1, len(names)))
+    shots = []
+    for name in names:
+        with Viewer(recording, f"swarm:{name}", (width, size[1]), info=info, timeout=timeout) as viewer:
+            shots.append(Image.open(io.BytesIO(viewer.shot(iteration))).convert("RGB"))
+    sheet = Image.new("RGB", (width * len(shots), size[1]), "white")
+    for i, shot in enumerate(shots):
+        sheet.paste(shot, (i * width, 0))
+    out = io.BytesIO()
+    sheet.save(out, format="PNG")
+    return out.getvalue()
 
 
 def frame_iterations(info: RecordingInfo, frames: int) -> list[int]:

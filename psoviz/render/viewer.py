@@ -35,7 +35,7 @@ from typing import Any
 from ..outputs import write_atomically
 from ..errors import InputError, RenderError
 from ..formats.rrd import schema
-from ..formats.rrd.blueprint import VIEWS, blueprint, view_name
+from ..formats.rrd.blueprint import VIEWS, blueprint, is_view, view_name
 from .headless import HeadlessViewer, png_size
 from ..formats.rrd.recording_info import RecordingInfo, check_iteration, read_recording_info
 
@@ -69,7 +69,7 @@ class Viewer:
         info: RecordingInfo | None = None,
         timeout: float = 60.0,
     ):
-        if view not in VIEWS:
+        if not is_view(view):
             raise InputError(f"unknown view {view!r}: expected one of {', '.join(VIEWS)}")
         self.recording = Path(recording)
         self.view = view

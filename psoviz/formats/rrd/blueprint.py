@@ -14,9 +14,16 @@ from ...errors import InputError
 from . import schema
 from .recording_info import RecordingInfo
 
-__all__ = ["VIEWS", "blueprint", "camera_3d", "cost_range", "default_blueprint", "view_name"]
+__all__ = ["VIEWS", "blueprint", "camera_3d", "cost_range", "default_blueprint", "is_view", "view_name"]
 
 VIEWS = ("2d", "3d", "metrics")
+# A comparison recording's figures (psoviz compare): ``swarm:<contender>`` is one swarm.
+COMPARISON_FIGURES = ("paths", "costs")
+
+
+def is_view(view: str) -> bool:
+    """Whether ``view`` names a figure: a run's (VIEWS) or a comparison's (paths, costs, swarm:NAME)."""
+    return view in VIEWS or view in COMPARISON_FIGURES or view.startswith("swarm:")
 
 
 def view_name(view: str) -> str:
@@ -55,6 +62,8 @@ def blueprint(view: str, info: RecordingInfo) -> Any:
     import rerun as rr
     import rerun.blueprint as rrb
 
+    if view in COMPARISON_FIGURES or view.startswith("swarm:"):
+        return _comparison_figure(view, info)
     margin = 0.03 * max(info.width, info.height)
     if view == "2d":
         # Seen from "/", so that the y-up flip logged on the WORLD_2D root applies.
@@ -104,6 +113,17 @@ def blueprint(view: str, info: RecordingInfo) -> Any:
         rrb.TopPanel(state="hidden"),
         auto_views=False,
     )
+
+
+def _comparison_figure(view: str, info: RecordingInfo) -> Any:
+    from .comparison_blueprint import comparison_figure
+
+    found = info.comparison
+    if found is None:
+        raise InputError(f"view {view!r} is a comparison's figure, and this is a run's recording "
+                         f"(its views: {', '.join(VIEWS)})")
+    return comparison_figure(view, found.contenders, info.width, info.height, found.cost_range,
+                             fork=found.fork_iteration is not None, view_name=view_name(view))
 
 
 def default_blueprint(scenario: Any, optimal_length: float | None = None,

@@ -11,7 +11,7 @@ from ..failures import failure, first_line
 from . import schema
 from .reader import open_rrd, scenario_document
 
-__all__ = ["RecordingInfo", "check_iteration", "read_recording_info"]
+__all__ = ["Comparison", "RecordingInfo", "check_iteration", "read_recording_info"]
 
 
 @dataclass(frozen=True)
@@ -26,6 +26,16 @@ class RecordingInfo:
     height: float
     start: tuple[float, float] | None  # None when the recording does not say
     entities: frozenset[str]  # entity paths, each with a leading "/"
+    comparison: Comparison | None = None  # a comparison recording's contenders (psoviz compare)
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """What a comparison recording's summary says (``schema.COMPARISON_SUMMARY``)."""
+
+    contenders: tuple[str, ...]  # in recorded order: the order of the colours
+    cost_range: tuple[float, float] | None  # the cost plot's y range
+    fork_iteration: int | None  # where two runs part, when marked
 
 
 def read_recording_info(recording: str | Path) -> RecordingInfo:
@@ -69,6 +79,21 @@ def _read(path: Path) -> RecordingInfo:
         height=size[1],
         start=start,
         entities=entities,
+        comparison=_comparison(reader, store, entities),
+    )
+
+
+def _comparison(reader: Any, store: Any, entities: frozenset[str]) -> Comparison | None:
+    if f"/{schema.COMPARISON_SUMMARY}" not in entities:
+        return None
+    field = lambda name: next(iter(_static_column(reader, store, schema.COMPARISON_SUMMARY, name)), None)  # noqa: E731
+    flat = lambda value: value[0] if isinstance(value, list) and value else value  # noqa: E731
+    names = flat(field("contenders"))
+    low, high, fork = flat(field("cost_low")), flat(field("cost_high")), flat(field("fork_iteration"))
+    return Comparison(
+        contenders=tuple(str(names).split(",")) if names else (),
+        cost_range=(float(low), float(high)) if low is not None and high is not None else None,
+        fork_iteration=int(fork) if fork is not None else None,
     )
 
 

@@ -61,3 +61,17 @@ PARTICLE_VALUES = ("cost", "length", "collision", "bounds", "pbest_cost", "colli
 def metric_path(name: str) -> str:
     """The entity of one time series."""
     return f"{METRICS}/{name}"
+
+# A comparison recording (psoviz compare, psoviz diff --view): the shared scene at the roots
+# above (from the first contender's run), and each contender's whole run below its own root,
+# f"{CONTENDERS}/{name}/" + any path above (e.g. contenders/paper/world/gbest).
+CONTENDERS = "contenders"
+COMPARISON = "comparison"
+COMPARISON_EVENTS = f"{COMPARISON}/events"  # TextLog: the fork, per contender how its run ended
+COMPARISON_FORK = f"{COMPARISON}/fork"  # Scalars at the fork's iteration: a vertical line in the cost plot
+COMPARISON_SUMMARY = f"{COMPARISON}/summary"  # TextDocument: the contenders and their results
+
+
+def contender_root(name: str) -> str:
+    """The entity root of one contender of a comparison."""
+    return f"{CONTENDERS}/{name}"

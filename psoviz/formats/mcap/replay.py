@@ -1,0 +1,157 @@
+"""A recorded run played back to observers: the MCAP's states, as the planner handed them out.
+
+Example::
+
+    result = replay("run.mcap", [RerunRecorder(Path("again.rrd"))])
+
+What a recorder receives is rebuilt from the file, exactly: positions, velocities, costs and
+their terms, personal and global bests, rho, the GCPSO counters, the stall counter and the
+events; the collision-free verdicts (not recorded) are the path cost's own on the recorded
+positions. Only the iterations recorded with the whole swarm are played (all of them by
+default; with ``--record-every N`` every N-th and the last). The sub-swarm assignment is not
+in the file: every particle is shown in island 0. Used by ``psoviz diff --view`` to put two
+recordings, a parent and its fork, into one comparison recording.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Iterable, Iterator
+
+import numpy as np
+
+from ...cost import CostTerms, make_cost
+from ...errors import PsovizError, RecordingError
+from ...events import Event, EventKind
+from ...planner import Observer, Result, RunInfo
+from ...pso import SwarmState
+from ...reference import Optimum
+from ...scenario_yaml import parse_scenario
+from . import schema as S
+from .reader import McapRecording
+
+__all__ = ["replay", "run_info"]
+
+_TOPICS = (S.TOPIC_SWARM, S.TOPIC_GBEST, S.TOPIC_EVENTS)
+
+
+def run_info(recording: McapRecording) -> RunInfo:
+    """The :class:`~psoviz.planner.RunInfo` a recorded run opened with: its scenario, seed, optimum."""
+    run = recording.run()
+    try:
+        scenario = parse_scenario(run["scenario"], str(recording.path))
+    except PsovizError as exc:
+        raise RecordingError(f"{recording.path}: the recorded scenario is not valid ({exc})") from None
+    length = float(run.get("optimum_length", float("inf")))
+    path = np.asarray(run.get("optimum_path", np.empty((0, 2))), dtype=float).reshape(-1, 2)
+    optimum = Optimum(length=length, path=path, method=str(run.get("optimum_method", "")))
+    versions = {"psoviz": str(run.get("psoviz_version", "")), "numpy": str(run.get("numpy_version", "")),
+                "python": str(run.get("python_version", ""))}
+    return RunInfo(scenario=scenario, seed=int(run.get("seed", scenario.pso.seed)), optimum=optimum,
+                   cost=make_cost(scenario), versions=versions)
+
+
+def replay(path: str | Path, observers: Iterable[Observer]) -> Result:
+    """Play the recorded run at ``path`` to ``observers`` (open, write per recorded iteration, close).
+
+    Raises :class:`~psoviz.errors.RecordingError` for a file that is not a complete psoviz
+    recording of a run (no swarm, no summary).
+    """
+    sinks = list(observers)
+    with McapRecording(path) as recording:
+        info = run_info(recording)
+        opened: list[Observer] = []
+        try:
+            for sink in sinks:
+                sink.open(info)
+                opened.append(sink)
+            summary = recording.final_summary()
+            last = None
+            for state in _states(recording, info):
+                if last is not None:
+                    for sink in sinks:
+                        sink.write(last)
+                last = state
+            if last is None or summary is None:
+                raise RecordingError(f"{recording.path}: no recorded swarm and summary to play back "
+                                     "(an interrupted or damaged recording?)")
+            last = _stopped(last, summary)
+            for sink in sinks:
+                sink.write(last)
+            result = _result(info, last, summary)
+        except BaseException:
+            for sink in opened:
+                sink.close(None)
+            raise
+    for sink in sinks:
+        sink.close(result)
+    return result
+
+
+def _states(recording: McapRecording, info: RunInfo) -> Iterator[SwarmState]:
+    """The state of every iteration recorded with its swarm, in order."""
+    pending: dict[str, Any] = {"events": []}
+    for record in recording.records(_TOPICS):
+        if record.topic == S.TOPIC_EVENTS:
+            event = _event(str(record.data.get("message", "")))
+            if event is not None:
+                pending["events"].append((record.iteration, event))
+        elif record.topic == S.TOPIC_GBEST:
+            pending.setdefault("gbest", {})[record.iteration] = record.data
+        elif record.topic == S.TOPIC_SWARM:
+            state = _state(info, record.data, pending)
+            pending = {"events": [e for e in pending["events"] if e[0] > record.iteration],
+                       "gbest": {i: g for i, g in pending.get("gbest", {}).items() if i > record.iteration}}
+            yield state
+
+
+def _event(text: str) -> Event | None:
+    """An event back from its text: every psoviz event starts with its kind's words."""
+    kind = next((k for k in EventKind if text.startswith(k.value)), None)
+    return Event(kind, text) if kind is not None else None
+
+
+def _state(info: RunInfo, swarm: dict[str, Any], pending: dict[str, Any]) -> SwarmState:
+    iteration = int(swarm["iteration"])
+    gbest = pending.get("gbest", {}).get(iteration)
+    if gbest is None:
+        raise RecordingError(f"iteration {iteration}: a swarm without its /psoviz/gbest message")
+    positions = np.asarray(swarm["positions"], dtype=float)
+    pbest = np.asarray(swarm["pbest_positions"], dtype=float)
+    terms = swarm["terms"]
+    # The verdicts are not recorded: the path cost's own on the recorded positions (a pure function).
+    current = CostTerms(length=np.asarray(terms["length"]), collision=np.asarray(terms["collision"]),
+                        bounds=np.asarray(terms["bounds"]), collision_free=info.cost(positions).collision_free)
+    n = positions.shape[0]
+    return SwarmState(
+        iteration=iteration, positions=positions, velocities=np.asarray(swarm["velocities"], dtype=float),
+        costs=np.asarray(swarm["costs"], dtype=float), terms=current, pbest_positions=pbest,
+        pbest_costs=np.asarray(swarm["pbest_costs"], dtype=float),
+        pbest_lengths=np.asarray(swarm["pbest_lengths"], dtype=float), gbest_index=int(gbest["index"]),
+        inertia=float(gbest["inertia"]), rho=float(gbest["rho"]), successes=int(gbest["successes"]),
+        failures=int(gbest["failures"]), stall=int(gbest["stall"]),
+        events=tuple(e for i, e in pending["events"] if i == iteration),
+        subswarm=np.zeros(n, dtype=np.int64), pbest_collision_free=info.cost(pbest).collision_free,
+    )
+
+
+def _stopped(state: SwarmState, summary: dict[str, Any]) -> SwarmState:
+    from dataclasses import replace
+
+    return replace(state, stop_reason=str(summary.get("stop_reason", "")) or None)
+
+
+def _result(info: RunInfo, final: SwarmState, summary: dict[str, Any]) -> Result:
+    first = int(summary.get("first_feasible_iteration", -1))
+    return Result(
+        scenario=info.scenario, seed=info.seed,
+        path=np.asarray(summary.get("path", np.empty((0, 2))), dtype=float).reshape(-1, 2),
+        path_length=float(summary.get("path_length", np.nan)), cost=float(summary.get("cost", np.nan)),
+        collision_free=bool(summary.get("collision_free", False)),
+        collision_length=float(summary.get("collision_length", np.nan)),
+        out_of_bounds_length=float(summary.get("out_of_bounds_length", np.nan)),
+        smoothness=float(summary.get("smoothness", np.nan)), clearance=float(summary.get("clearance", np.nan)),
+        optimum=info.optimum, iterations=int(summary.get("iteration", final.iteration)),
+        stop_reason=str(summary.get("stop_reason", "")), seconds=0.0, final_state=final,
+        first_feasible_iteration=first if first >= 0 else None,
+    )
