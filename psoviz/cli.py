@@ -293,6 +293,40 @@ def _sweep_table(summary: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+@main.command()
+@click.argument("scenario", type=scenario_file)
+@click.option("--optimizers", default="psoviz", show_default=True, metavar="NAMES",
+              help="Optimizers to compare, comma-separated (psoviz, paper, pyswarms-global, pyswarms-local).")
+@click.option("--seeds", default="0", show_default=True, help="Seeds: a range 0-4 or a list 1,2,5.")
+@click.option("--particles", type=click.IntRange(min=1), help="Override pso.particles for every run.")
+@click.option("--iterations", type=click.IntRange(min=1), help="Override pso.iterations for every run.")
+@click.option("--out", "out_dir", type=click.Path(path_type=Path), callback=_directory, default=Path("comparison"),
+              show_default=True, help="Directory for the comparison .rrd and one .mcap per optimizer and seed.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout instead of the table.")
+@click.option("--quiet", "-q", is_flag=True, help="No progress lines on stderr.")
+def compare(scenario: Path, optimizers: str, seeds: str, particles: int | None, iterations: int | None,
+            out_dir: Path, as_json: bool, quiet: bool) -> None:
+    """Run several optimizers on SCENARIO over seeds; one .rrd shows them side by side."""
+    from . import comparison
+    from .sweep import parse_seeds
+
+    names = comparison.parse_optimizers(optimizers)
+    seed_list = parse_seeds(seeds)
+
+    def progress(run: Any, done: int, total: int) -> None:
+        if not quiet:
+            r = run.result
+            click.echo(f"compare: {run.optimizer} seed {run.seed}: gap {_number(r.gap_percent, 3)} %, "
+                       f"{r.iterations} iterations, {r.seconds:.2f} s ({done}/{total})", err=True)
+
+    outcome = comparison.compare_optimizers(scenario, names, seed_list, out_dir, progress=progress,
+                                            overrides={"particles": particles, "iterations": iterations})
+    if as_json:
+        click.echo(json.dumps(outcome.to_dict()))
+        return
+    click.echo(comparison.table(outcome))
+
+
 recording_file = click.Path(dir_okay=False, path_type=Path)
 
 
@@ -314,13 +348,27 @@ def info(recording: Path, as_json: bool) -> None:
 @click.option("--atol", type=click.FloatRange(min=0), default=None, help="Absolute tolerance [default: 1e-12].")
 @click.option("--strict", is_flag=True, help="Also fail on differing metadata (scenario, seed, versions).")
 @click.option("--json", "as_json", is_flag=True, help="Print the report as one JSON object.")
-def diff(a: Path, b: Path, rtol: float | None, atol: float | None, strict: bool, as_json: bool) -> None:
+@click.option("--view", "view_out", type=click.Path(dir_okay=False, path_type=Path), metavar="OUT.rrd",
+              help="Also write one Rerun recording of both runs (two .mcap): both curves, both swarms, the fork marked.")
+@click.option("--fork-at", type=click.IntRange(min=0), metavar="N",
+              help="With --view: the iteration to mark [default: the fork's recorded one, else the first divergence].")
+def diff(a: Path, b: Path, rtol: float | None, atol: float | None, strict: bool, as_json: bool,
+         view_out: Path | None, fork_at: int | None) -> None:
     """Compare two recordings; exit 0 if equal within tolerance, 1 if different, 2 on error."""
     from .formats import diff_recordings
     from .formats.compare import DEFAULT_ATOL, DEFAULT_RTOL
 
+    if fork_at is not None and view_out is None:
+        raise click.UsageError("--fork-at needs --view OUT.rrd")
+    if view_out is not None and not (a.suffix.lower() == b.suffix.lower() == ".mcap"):
+        raise InputError(f"--view: expected two .mcap recordings, got {a.name} and {b.name}")
     report = diff_recordings(a, b, rtol=DEFAULT_RTOL if rtol is None else rtol,
                              atol=DEFAULT_ATOL if atol is None else atol, strict=strict)
+    if view_out is not None:
+        from .comparison import compare_recordings
+
+        compare_recordings(a, b, view_out, fork_at=fork_at, report=report)
+        click.echo(f"psoviz: wrote {printable(str(view_out))}", err=True)
     click.echo(json.dumps(report.to_dict()) if as_json else report.text())
     sys.exit(0 if report.equal else 1)
 

@@ -23,7 +23,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
               "reference", "_pso_numba", "pso", "planner", "_version")),
     ("formats", ("outputs", "rerun_binary", "formats")),
     ("viewer", ("children", "render")),
-    ("workflows", ("run", "sweep", "gallery", "testing", "pytest_plugin", "notebook")),
+    ("workflows", ("run", "sweep", "gallery", "testing", "pytest_plugin", "notebook", "comparison")),
     ("command line", ("cli", "launch", "__main__")),
 ]
 

@@ -130,11 +130,11 @@ class McapRecording:
             self._run = found.data
         return self._run
 
-    def metadata(self) -> dict[str, str]:
-        """The ``psoviz.run`` metadata record written at close ({} if there is none)."""
+    def metadata(self, name: str = S.MCAP_RUN_METADATA) -> dict[str, str]:
+        """The metadata record ``name`` (default: ``psoviz.run``, written at close); {} if there is none."""
         try:
             for record in self._reader.iter_metadata():
-                if record.name == S.MCAP_RUN_METADATA:
+                if record.name == name:
                     return dict(record.metadata)
         except Exception as exc:  # noqa: BLE001
             raise RecordingError(f"{self.path}: corrupt MCAP metadata ({short_reason(exc)})") from None

@@ -26,11 +26,11 @@ from ...events import Event, EventKind
 from ...planner import Observer, Result, RunInfo
 from ...pso import SwarmState
 from ...reference import Optimum
-from ...scenario_yaml import parse_scenario
+from ...scenario import Obstacle, PSOSettings, Scenario
 from . import schema as S
 from .reader import McapRecording
 
-__all__ = ["replay", "run_info"]
+__all__ = ["recorded_scenario", "replay", "run_info"]
 
 _TOPICS = (S.TOPIC_SWARM, S.TOPIC_GBEST, S.TOPIC_EVENTS)
 
@@ -38,10 +38,7 @@ _TOPICS = (S.TOPIC_SWARM, S.TOPIC_GBEST, S.TOPIC_EVENTS)
 def run_info(recording: McapRecording) -> RunInfo:
     """The :class:`~psoviz.planner.RunInfo` a recorded run opened with: its scenario, seed, optimum."""
     run = recording.run()
-    try:
-        scenario = parse_scenario(run["scenario"], str(recording.path))
-    except PsovizError as exc:
-        raise RecordingError(f"{recording.path}: the recorded scenario is not valid ({exc})") from None
+    scenario = recorded_scenario(run["scenario"], str(recording.path))
     length = float(run.get("optimum_length", float("inf")))
     path = np.asarray(run.get("optimum_path", np.empty((0, 2))), dtype=float).reshape(-1, 2)
     optimum = Optimum(length=length, path=path, method=str(run.get("optimum_method", "")))
@@ -49,6 +46,24 @@ def run_info(recording: McapRecording) -> RunInfo:
                 "python": str(run.get("python_version", ""))}
     return RunInfo(scenario=scenario, seed=int(run.get("seed", scenario.pso.seed)), optimum=optimum,
                    cost=make_cost(scenario), versions=versions)
+
+
+def recorded_scenario(data: dict[str, Any], source: str) -> Scenario:
+    """The Scenario a recording's ``Scenario.to_dict()`` JSON stands for, checked as a file's is."""
+    try:
+        scenario = Scenario(
+            name=data["name"], width=float(data["width"]), height=float(data["height"]),
+            start=tuple(map(float, data["start"])), goal=tuple(map(float, data["goal"])),
+            obstacles=tuple(Obstacle(tuple(map(float, o["center"])), tuple(map(float, o["size"])))
+                            for o in data["obstacles"]),
+            clearance=float(data["clearance"]), pso=PSOSettings(**data["pso"]),
+            description=data.get("description", ""), source=source,
+        )
+        scenario.check_geometry()
+    except (KeyError, TypeError, ValueError, PsovizError) as exc:
+        raise RecordingError(f"{source}: the recorded scenario cannot be read back "
+                             f"({type(exc).__name__}: {str(exc)[:100]})") from None
+    return scenario
 
 
 def replay(path: str | Path, observers: Iterable[Observer]) -> Result:
@@ -90,19 +105,21 @@ def replay(path: str | Path, observers: Iterable[Observer]) -> Result:
 
 def _states(recording: McapRecording, info: RunInfo) -> Iterator[SwarmState]:
     """The state of every iteration recorded with its swarm, in order."""
-    pending: dict[str, Any] = {"events": []}
+    current: int | None = None
+    found: dict[str, Any] = {}
     for record in recording.records(_TOPICS):
+        if record.iteration != current:
+            if "swarm" in found:
+                yield _state(info, found)
+            current, found = record.iteration, {"events": []}
         if record.topic == S.TOPIC_EVENTS:
             event = _event(str(record.data.get("message", "")))
             if event is not None:
-                pending["events"].append((record.iteration, event))
-        elif record.topic == S.TOPIC_GBEST:
-            pending.setdefault("gbest", {})[record.iteration] = record.data
-        elif record.topic == S.TOPIC_SWARM:
-            state = _state(info, record.data, pending)
-            pending = {"events": [e for e in pending["events"] if e[0] > record.iteration],
-                       "gbest": {i: g for i, g in pending.get("gbest", {}).items() if i > record.iteration}}
-            yield state
+                found["events"].append(event)
+        else:
+            found["swarm" if record.topic == S.TOPIC_SWARM else "gbest"] = record.data
+    if "swarm" in found:
+        yield _state(info, found)
 
 
 def _event(text: str) -> Event | None:
@@ -111,9 +128,9 @@ def _event(text: str) -> Event | None:
     return Event(kind, text) if kind is not None else None
 
 
-def _state(info: RunInfo, swarm: dict[str, Any], pending: dict[str, Any]) -> SwarmState:
+def _state(info: RunInfo, found: dict[str, Any]) -> SwarmState:
+    swarm, gbest = found["swarm"], found.get("gbest")
     iteration = int(swarm["iteration"])
-    gbest = pending.get("gbest", {}).get(iteration)
     if gbest is None:
         raise RecordingError(f"iteration {iteration}: a swarm without its /psoviz/gbest message")
     positions = np.asarray(swarm["positions"], dtype=float)
@@ -130,7 +147,7 @@ def _state(info: RunInfo, swarm: dict[str, Any], pending: dict[str, Any]) -> Swa
         pbest_lengths=np.asarray(swarm["pbest_lengths"], dtype=float), gbest_index=int(gbest["index"]),
         inertia=float(gbest["inertia"]), rho=float(gbest["rho"]), successes=int(gbest["successes"]),
         failures=int(gbest["failures"]), stall=int(gbest["stall"]),
-        events=tuple(e for i, e in pending["events"] if i == iteration),
+        events=tuple(found["events"]),
         subswarm=np.zeros(n, dtype=np.int64), pbest_collision_free=info.cost(pbest).collision_free,
     )
 

@@ -239,7 +239,7 @@ class ComparisonRecorder:
             label = f"fork at iteration {at}" + (f" ({text})" if text else "")
             lines += ["", label]
             events.append((at, label))
-            self._log_fork_line(stream, at, label, fitted)
+            self._log_fork_line(stream, at, f"fork at iteration {at}", fitted)
         stream.log(schema.COMPARISON_SUMMARY, rr.TextDocument("\n".join(lines), media_type=rr.MediaType.MARKDOWN),
                    rr.AnyValues(**fields), static=True)
         if events:
