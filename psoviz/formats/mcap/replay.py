@@ -16,7 +16,7 @@ recordings, a parent and its fork, into one comparison recording.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Iterable, Iterator
+from typing import Any, Callable, Iterable, Iterator
 
 import numpy as np
 
@@ -66,13 +66,31 @@ def recorded_scenario(data: dict[str, Any], source: str) -> Scenario:
     return scenario
 
 
-def replay(path: str | Path, observers: Iterable[Observer]) -> Result:
+class _Function:
+    """A plain function of a state as an observer, as ``plan`` takes one."""
+
+    def __init__(self, function: Callable[[SwarmState], Any]):
+        self.function = function
+
+    def open(self, run: RunInfo) -> None:
+        pass
+
+    def write(self, state: SwarmState) -> None:
+        self.function(state)
+
+    def close(self, result: Result | None) -> None:
+        pass
+
+
+def replay(path: str | Path, observers: Iterable[Observer | Callable[[SwarmState], Any]]) -> Result:
     """Play the recorded run at ``path`` to ``observers`` (open, write per recorded iteration, close).
+
+    ``observers``: as :func:`psoviz.plan` takes them, recorders or plain functions of a state.
 
     Raises :class:`~psoviz.errors.RecordingError` for a file that is not a complete psoviz
     recording of a run (no swarm, no summary).
     """
-    sinks = list(observers)
+    sinks = [o if isinstance(o, Observer) else _Function(o) for o in observers]
     with McapRecording(path) as recording:
         info = run_info(recording)
         opened: list[Observer] = []
@@ -122,10 +140,14 @@ def _states(recording: McapRecording, info: RunInfo) -> Iterator[SwarmState]:
         yield _state(info, found)
 
 
+# A recorder's closing line is not the planner's: the recorders played to write their own.
+_CLOSING = (EventKind.RUN_COMPLETE, EventKind.RUN_INTERRUPTED)
+
+
 def _event(text: str) -> Event | None:
     """An event back from its text: every psoviz event starts with its kind's words."""
     kind = next((k for k in EventKind if text.startswith(k.value)), None)
-    return Event(kind, text) if kind is not None else None
+    return Event(kind, text) if kind is not None and kind not in _CLOSING else None
 
 
 def _state(info: RunInfo, found: dict[str, Any]) -> SwarmState:
