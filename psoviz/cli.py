@@ -385,8 +385,9 @@ def _size(text: str) -> tuple[int, int]:
 
 @main.command()
 @click.argument("recording", type=recording_file)
-@click.option("--view", type=click.Choice(["2d", "3d", "metrics", "all"]), default="all", show_default=True,
-              help="Which figure: the 2D map, the 3D cost landscape, the convergence plot, or all three.")
+@click.option("--view", type=click.Choice(["2d", "3d", "metrics", "paths", "costs", "swarms", "all"]), default="all",
+              show_default=True, help="Which figure: of a run the 2D map, the 3D cost landscape, the convergence "
+              "plot; of a comparison (psoviz compare) the global-best paths, the cost curves, the swarms; or all.")
 @click.option("--iteration", default="last", show_default=True, help="An iteration number, or 'last'.")
 @click.option("--size", default="1600x900", show_default=True, help="Image size in pixels, WIDTHxHEIGHT.")
 @click.option("--out", "out_dir", type=click.Path(path_type=Path), callback=_directory, default=Path("figures"),
@@ -408,7 +409,7 @@ def render(recording: Path, view: str, iteration: str, size: str, out_dir: Path,
         at = int(iteration)
     else:
         raise InputError(f"--iteration: expected a whole number or 'last', got {iteration!r}")
-    views = ("2d", "3d", "metrics") if view == "all" else (view,)
+    views = None if view == "all" else (view,)  # all: the recording's own (a run's or a comparison's)
     for path in rendering.render(recording, out_dir, views=views, iteration=at, size=_size(size)):
         click.echo(printable(str(path)))
     if gif_frames:
