@@ -292,3 +292,24 @@ def test_a_comparison_renders_its_paths_costs_and_swarms(two_runs, tmp_path, ren
     colours = np.asarray(Image.open(tmp_path / "two-paths.png").convert("RGB")).reshape(-1, 3)
     for rgb in ((240, 80, 0), (120, 60, 200)):  # each contender's global best, in its colour
         assert (np.abs(colours.astype(int) - rgb).sum(axis=1) < 40).sum() > 100, rgb
+
+
+def test_the_fork_line_stands_across_the_cost_plot(parent_and_fork, tmp_path, renderer):
+    from PIL import Image
+
+    from psoviz.render import render
+
+    out = parent_and_fork
+    compare_recordings(out / "parent.mcap", out / "fork.mcap", tmp_path / "fork-view.rrd", fork_at=10)
+    (png,) = render(tmp_path / "fork-view.rrd", tmp_path, views=["costs"], size=(640, 360))
+    pixels = np.asarray(Image.open(png).convert("RGB")).astype(int)
+    red = np.abs(pixels - (220, 30, 30)).sum(axis=2) < 60
+    column = red.sum(axis=0).argmax()
+    assert red[:, column].sum() > 0.6 * pixels.shape[0]  # a vertical line, most of the plot's height
+    assert 0.3 * pixels.shape[1] < column < 0.7 * pixels.shape[1]  # at iteration 10 of 0..20
+
+
+def test_info_on_a_comparison_says_what_to_do_in_one_line(two_runs):
+    result = CliRunner().invoke(main, ["info", str(two_runs[0])])
+    assert result.exit_code == 2
+    assert "a comparison of several runs" in result.stderr and len(result.stderr.strip().splitlines()) == 1

@@ -20,6 +20,11 @@ def summary(path: Path) -> dict[str, Any]:
 
     raw = rrd_info(path)
     if not raw["psoviz"]:
+        from .schema import CONTENDERS
+
+        if any(entity.startswith(f"{CONTENDERS}/") for entity in raw["entities"]):
+            raise RecordingError(f"{path}: a comparison of several runs (psoviz compare, diff --view): look at it with "
+                                 "psoviz view or psoviz render; psoviz info reads one run's file, e.g. its .mcap")
         raise RecordingError(f"{path}: a Rerun recording, but not one psoviz wrote (no run status)")
     return {
         **{key: raw[key] for key in ("scenario", "seed", "particles", "waypoints", "record_every",
