@@ -302,10 +302,12 @@ def _sweep_table(summary: list[dict[str, Any]]) -> str:
 @click.option("--iterations", type=click.IntRange(min=1), help="Override pso.iterations for every run.")
 @click.option("--out", "out_dir", type=click.Path(path_type=Path), callback=_directory, default=Path("comparison"),
               show_default=True, help="Directory for the comparison .rrd and one .mcap per optimizer and seed.")
+@click.option("--record-every", type=click.IntRange(min=1, max=2**31 - 1), default=1, show_default=True,
+              help="Record the swarm every N iterations (first and last always): smaller files.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout instead of the table.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress lines on stderr.")
 def compare(scenario: Path, optimizers: str, seeds: str, particles: int | None, iterations: int | None,
-            out_dir: Path, as_json: bool, quiet: bool) -> None:
+            out_dir: Path, record_every: int, as_json: bool, quiet: bool) -> None:
     """Run several optimizers on SCENARIO over seeds; one .rrd shows them side by side."""
     from . import comparison
     from .sweep import parse_seeds
@@ -320,7 +322,8 @@ def compare(scenario: Path, optimizers: str, seeds: str, particles: int | None, 
                        f"{r.iterations} iterations, {r.seconds:.2f} s ({done}/{total})", err=True)
 
     outcome = comparison.compare_optimizers(scenario, names, seed_list, out_dir, progress=progress,
-                                            overrides={"particles": particles, "iterations": iterations})
+                                            overrides={"particles": particles, "iterations": iterations},
+                                            record_every=record_every)
     if as_json:
         click.echo(json.dumps(outcome.to_dict()))
         return

@@ -158,11 +158,13 @@ def compare_optimizers(
     *,
     overrides: Mapping[str, Any] | None = None,
     progress: Callable[[ContenderRun, int, int], Any] | None = None,
+    record_every: int = 1,
 ) -> ComparisonOutcome:
     """Run every optimizer on every seed of ``scenario``; record; tabulate (see the module's docstring).
 
-    ``overrides``: PSO settings for every run (e.g. ``{"iterations": 100}``). ``progress`` is
-    called after each run with (the run, runs done, runs in all).
+    ``overrides``: PSO settings for every run (None values ignored, e.g. ``{"iterations": 100}``).
+    ``progress`` is called after each run with (the run, runs done, runs in all).
+    ``record_every``: the swarm every N-th iteration in both recordings (first and last always).
     """
     from .formats.mcap.recorder import McapRecorder
     from .formats.rrd.comparison import ComparisonRecorder
@@ -187,9 +189,9 @@ def compare_optimizers(
     with ComparisonRecorder(rrd, scene, title=f"{problem.name}: {', '.join(optimizers)} (seed {seeds[0]})") as view:
         for seed in seeds:
             for name in optimizers:
-                sinks: list[Observer] = [McapRecorder(mcaps[name, seed])]
+                sinks: list[Observer] = [McapRecorder(mcaps[name, seed], record_every=record_every)]
                 if seed == seeds[0]:
-                    sinks.append(view.contender(name))
+                    sinks.append(view.contender(name, record_every=record_every))
                 run = ContenderRun(name, seed, _plan(problem, name, seed, sinks, optimum), mcaps[name, seed])
                 runs.append(run)
                 if progress is not None:
