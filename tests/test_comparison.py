@@ -313,3 +313,24 @@ def test_info_on_a_comparison_says_what_to_do_in_one_line(two_runs):
     result = CliRunner().invoke(main, ["info", str(two_runs[0])])
     assert result.exit_code == 2
     assert "a comparison of several runs" in result.stderr and len(result.stderr.strip().splitlines()) == 1
+
+
+def test_ctrl_c_stops_the_comparison_with_whole_files_and_exit_130(tmp_path, monkeypatch):
+    import psoviz.comparison as comparison
+
+    def ctrl_c_at_3(state):
+        if state.iteration == 3:
+            raise KeyboardInterrupt
+
+    planner = comparison.plan
+    monkeypatch.setattr(comparison, "plan", lambda *a, observers, **k: planner(*a, observers=[*observers, ctrl_c_at_3],
+                                                                              **k))
+    result = CliRunner().invoke(main, ["compare", str(THREE), "--seeds", "0-2", "--particles", "8",
+                                       "--iterations", "10", "--out", str(tmp_path), "-q"])
+    assert result.exit_code == 130
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["three_obstacles-compare.rrd",
+                                                          "three_obstacles-psoviz-seed0.mcap"]
+    summary = next(iter_records(tmp_path / "three_obstacles-psoviz-seed0.mcap", [mcap_schema.TOPIC_SUMMARY])).data
+    assert summary["stop_reason"] == "interrupted" and summary["iteration"] == 3
+    assert recorded_iterations(tmp_path / "three_obstacles-compare.rrd",
+                               contender_entity("psoviz", schema.SWARM_PATHS)) == [0, 1, 2, 3]
