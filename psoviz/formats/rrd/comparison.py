@@ -31,7 +31,6 @@ from ...outputs import PartialFile
 from ..failures import first_line
 from ..lifecycle import write_failure
 from . import schema
-from .blueprint import cost_range
 from .comparison_blueprint import comparison_blueprint
 from .drain import PipeDrain, pipe_available
 from .recorder import APPLICATION_ID, RerunRecorder
@@ -57,7 +56,9 @@ class SubtreeStream:
     """A :class:`rerun.RecordingStream` seen from an entity root.
 
     What a recorder logs at ``world/gbest`` lands at ``<root>/world/gbest``. The blueprint and
-    the recording's name belong to the comparison: a contender's are dropped.
+    the recording's name belong to the comparison: a contender's are dropped. It offers what
+    :class:`~.recorder.RerunRecorder` and :func:`~.scene.log_static` call on a stream, and
+    nothing else: anything new fails loudly rather than logging outside the subtree.
     """
 
     def __init__(self, stream: Any, root: str):
@@ -75,6 +76,10 @@ class SubtreeStream:
 
     def send_recording_name(self, name: str) -> None:
         pass
+
+    def send_property(self, name: str, values: Any) -> None:
+        """A recording property of the run (e.g. its optimizer): static data at ``<root>/properties/<name>``."""
+        self.stream.log(f"{self.root}/properties/{name}", values, static=True)
 
     def flush(self, *parts: Any, **options: Any) -> None:
         self.stream.flush(*parts, **options)
@@ -213,10 +218,26 @@ class ComparisonRecorder:
             partial.discard()
 
     def cost_range(self) -> tuple[float, float] | None:
-        """The cost plot's y range: every contender's collision-free global-best costs and the optimum."""
-        costs = [c for contender in self.contenders for c in contender.feasible_costs]
+        """The cost plot's y range, where the runs can be told apart.
+
+        From the optimum (or the lowest cost) up to the highest final cost plus half its
+        distance from the bottom, and at least up to the median of the runs' highest
+        collision-free costs: a run that starts far above the others (pyswarms at 3.5 x the
+        optimum) enters the plot from the top instead of flattening every other curve;
+        runs that start close together (a parent and its fork) are shown whole. Then 5 %
+        of the span on either side. None if no run had a collision-free global best.
+        """
+        runs = [c.feasible_costs for c in self.contenders if c.feasible_costs]
+        if not runs:
+            return None
         optimum = self.scene.optimum
-        return cost_range(costs, optimum.length if optimum.reachable else None)
+        low = min(min(costs) for costs in runs)
+        if optimum.reachable:
+            low = min(low, float(optimum.length))
+        top = max(costs[-1] for costs in runs)
+        high = max(top + 0.5 * (top - low), float(np.median([max(costs) for costs in runs])))
+        pad = max(0.05 * (high - low), 1e-3 * max(abs(low), 1e-9))
+        return low - pad, high + pad
 
     def _log_summary(self, stream: Any) -> None:
         """The fork line, the summary document, the events and the blueprint (sent last)."""
