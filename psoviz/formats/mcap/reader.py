@@ -131,7 +131,8 @@ class McapRecording:
         return self._run
 
     def metadata(self, name: str = S.MCAP_RUN_METADATA) -> dict[str, str]:
-        """The metadata record ``name`` (default: ``psoviz.run``, written at close); {} if there is none."""
+        """The Metadata record ``name`` ({} if there is none): ``psoviz.run``, written at close, or
+        ``psoviz.resume``, a resumed run's parent, iteration and changes."""
         try:
             for record in self._reader.iter_metadata():
                 if record.name == name:
