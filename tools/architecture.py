@@ -24,7 +24,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("formats", ("outputs", "rerun_binary", "formats")),
     ("viewer", ("children", "render")),
     ("workflows", ("run", "resumption", "sweep", "gallery", "testing", "pytest_plugin", "notebook", "user_states",
-                   "recording")),
+                   "recording", "comparison")),
     ("command line", ("cli", "launch", "__main__")),
 ]
 

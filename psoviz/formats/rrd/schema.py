@@ -70,3 +70,17 @@ def metric_path(name: str) -> str:
 def extra_path(name: str) -> str:
     """The entity of one of the extras' time series (``name``: letters, digits, underscores)."""
     return f"{EXTRAS}/{name}"
+
+# A comparison recording (psoviz compare, psoviz diff --view): the shared scene at the roots
+# above (from the first contender's run), and each contender's whole run below its own root,
+# f"{CONTENDERS}/{name}/" + any path above (e.g. contenders/paper/world/gbest).
+CONTENDERS = "contenders"
+COMPARISON = "comparison"
+COMPARISON_EVENTS = f"{COMPARISON}/events"  # TextLog: the fork, per contender how its run ended
+COMPARISON_FORK = f"{COMPARISON}/fork"  # Scalars at the fork's iteration: a vertical line in the cost plot
+COMPARISON_SUMMARY = f"{COMPARISON}/summary"  # TextDocument: the contenders and their results
+
+
+def contender_root(name: str) -> str:
+    """The entity root of one contender of a comparison."""
+    return f"{CONTENDERS}/{name}"
