@@ -57,13 +57,16 @@ def test_paper_is_one_gbest_swarm_with_gcpso_from_the_first_iteration() -> None:
     scenario = small_scenario(20, 30, subswarms=5)
     states: list[psoviz.SwarmState] = []
     result = psoviz.plan(scenario, seed=1, optimizer="paper", observers=[states.append])
-    assert result.optimizer == {"name": "paper", "settings": {"subswarms": 1, "gcpso": True}}
+    assert result.optimizer == {"name": "paper", "settings": {"subswarms": 1, "gcpso": True, "restart_every": 0,
+                                                            "refine_every": 0}}
     assert all(not s.subswarm.any() for s in states)
     assert not any("merge" in e for s in states for e in s.events)
+    assert states[-1].refinements == 0  # psoviz's local refinement is not the paper's
     assert len({s.rho for s in states}) > 1  # GCPSO's radius adapts
     psoviz_states: list[psoviz.SwarmState] = []
     psoviz.plan(scenario, seed=1, observers=[psoviz_states.append])
     assert psoviz_states[0].subswarm.max() == 4  # the default starts with islands
+    assert psoviz_states[-1].refinements > 0  # and refines its leaders' paths
 
 
 @pytest.mark.parametrize("name", ("pyswarms-global", "pyswarms-local"))

@@ -7,7 +7,8 @@
   the first iteration (eqs. 1-4), its global-best particle perturbed by eq. (5), which psoviz
   implements as van den Bergh's GCPSO (rho doubled after s_c successes, halved after f_c
   failures); terminated on convergence (epsilon, patience) or at the iteration limit. It is
-  psoviz's step with ``subswarms: 1`` and ``gcpso: true``; every other setting (inertia, c1,
+  psoviz's step with ``subswarms: 1``, ``gcpso: true``, no restarts and no local refinement
+  (``restart_every: 0``, ``refine_every: 0``); every other setting (inertia, c1,
   c2, rho, s_c, f_c, v_max, the initialization) is the scenario's: the paper gives no values.
 """
 
@@ -55,4 +56,6 @@ class PaperPSO(PsovizPSO):
     """The paper's single gbest swarm with eq. (5) (GCPSO), no sub-swarms."""
 
     name = "paper"
-    OVERRIDES = (("subswarms", 1), ("gcpso", True))  # recorded as its settings: the scenario's, these replaced
+    # Recorded as its settings: the scenario's, these replaced. psoviz's additions are off: island
+    # restarts and the leaders' local refinement are not the paper's.
+    OVERRIDES = (("subswarms", 1), ("gcpso", True), ("restart_every", 0), ("refine_every", 0))
