@@ -35,13 +35,17 @@ from .scenario_yaml import load_scenario
 __all__ = ["ComparisonOutcome", "ContenderRun", "compare_optimizers", "compare_recordings", "fork_point",
            "known_optimizers", "table", "parse_optimizers", "summarize"]
 
-# The optimizers psoviz knows by name; those needing an extra say which.
+# Built-in optimizers that need an extra, and which (a missing one: what to install, in one line).
 _OPTIONAL = {"pyswarms-global": "pyswarms", "pyswarms-local": "pyswarms"}
 
 
 def known_optimizers() -> tuple[str, ...]:
-    """The optimizer names ``--optimizers`` accepts."""
-    return ("psoviz",)
+    """The optimizer names ``--optimizers`` accepts: psoviz.optimizers' built-in and registered ones."""
+    try:
+        from .optimizers import names
+    except ImportError:  # a psoviz without the optimizer registry: its own planner only
+        return ("psoviz",)
+    return tuple(names())
 
 
 def parse_optimizers(text: str) -> list[str]:
@@ -63,10 +67,10 @@ def parse_optimizers(text: str) -> list[str]:
 
 
 def _plan(scenario: Scenario, optimizer: str, seed: int, observers: Sequence[Observer], optimum: Any) -> Result:
-    """One run of one optimizer: the one place that picks the optimizer."""
-    if optimizer != "psoviz":
-        raise InputError(f"unknown optimizer {optimizer!r}")
-    return plan(scenario, seed=seed, observers=observers, optimum=optimum)
+    """One run of one optimizer (a name of :func:`known_optimizers`; psoviz is plan's default)."""
+    if optimizer == "psoviz":
+        return plan(scenario, seed=seed, observers=observers, optimum=optimum)
+    return plan(scenario, seed=seed, observers=observers, optimum=optimum, optimizer=optimizer)
 
 
 @dataclass(frozen=True)

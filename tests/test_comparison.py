@@ -334,3 +334,52 @@ def test_ctrl_c_stops_the_comparison_with_whole_files_and_exit_130(tmp_path, mon
     assert summary["stop_reason"] == "interrupted" and summary["iteration"] == 3
     assert recorded_iterations(tmp_path / "three_obstacles-compare.rrd",
                                contender_entity("psoviz", schema.SWARM_PATHS)) == [0, 1, 2, 3]
+
+
+# --- several optimizers (psoviz.optimizers: the optimizer registry, merged separately) ------------
+@pytest.fixture(scope="module")
+def three_optimizers(tmp_path_factory):
+    pytest.importorskip("psoviz.optimizers", reason="the optimizer registry (branch optimizers) is not merged yet")
+    pytest.importorskip("pyswarms", reason="pyswarms-global needs psoviz[pyswarms]")
+    out = tmp_path_factory.mktemp("optimizers")
+    result = CliRunner().invoke(main, ["compare", str(THREE), "--optimizers", "psoviz,paper,pyswarms-global",
+                                       "--seeds", "0,1", "--particles", "10", "--iterations", "12", "--out", str(out),
+                                       "--json", "-q"])
+    assert result.exit_code == 0, result.output
+    return out, json.loads(result.stdout)
+
+
+def test_each_optimizer_has_its_subtree_and_its_mcaps(three_optimizers):
+    out, report = three_optimizers
+    rrd = out / "three_obstacles-compare.rrd"
+    assert read_recording_info(rrd).comparison.contenders == ("psoviz", "paper", "pyswarms-global")
+    for name in ("psoviz", "paper", "pyswarms-global"):
+        assert recorded_iterations(rrd, contender_entity(name, schema.SWARM_PATHS)) == list(range(13))
+        for seed in (0, 1):
+            run = next(iter_records(out / f"three_obstacles-{name}-seed{seed}.mcap", [mcap_schema.TOPIC_RUN])).data
+            assert (run["optimizer"], run["seed"]) == (name, seed)
+    assert [row["optimizer"] for row in report["summary"]] == ["psoviz", "paper", "pyswarms-global"]
+
+
+def test_each_row_is_the_medians_of_its_optimizers_runs(three_optimizers):
+    out, report = three_optimizers
+    for row in report["summary"]:
+        summaries = [next(iter_records(out / f"three_obstacles-{row['optimizer']}-seed{seed}.mcap",
+                                       [mcap_schema.TOPIC_SUMMARY])).data for seed in (0, 1)]
+        free = [s for s in summaries if s["collision_free"]]
+        assert row["collision_free"] == len(free)
+        gaps = [s["gap_percent"] for s in free]
+        assert row["median_gap_percent"] == (pytest.approx(statistics.median(gaps), abs=1e-12) if gaps else None)
+
+
+def test_an_optimizer_whose_extra_is_missing_is_one_line_exit_2(tmp_path, monkeypatch):
+    import importlib.util
+
+    pytest.importorskip("psoviz.optimizers", reason="the optimizer registry (branch optimizers) is not merged yet")
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "pyswarms" else real(name, *a))
+    result = CliRunner().invoke(main, ["compare", str(THREE), "--optimizers", "psoviz,pyswarms-local",
+                                       "--out", str(tmp_path / "out")])
+    assert result.exit_code == 2
+    assert "pip install 'psoviz[pyswarms]'" in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "out").exists()
