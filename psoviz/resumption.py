@@ -35,7 +35,7 @@ from .optimizers import describe, resolve
 from .optimizers.base import Optimizer, Problem
 from .planner import Observer, Result, plan, versions
 from .run import RunOutcome
-from .scenario import Obstacle, PSOSettings, Scenario
+from .scenario import PSOSettings, Scenario
 from .scenario_yaml import apply_overrides
 from .text import shown
 
@@ -78,6 +78,7 @@ class Parent:
         """Read and check a psoviz MCAP recording for resuming; a one-line RecordingError otherwise."""
         from .formats.mcap import schema as S
         from .formats.mcap.reader import open_mcap, run_optimizer
+        from .formats.mcap.replay import recorded_scenario
 
         path = Path(path)
         if path.suffix.lower() != ".mcap":
@@ -95,7 +96,7 @@ class Parent:
             complete = recording.metadata().get("complete") == "true" and bool(final.get("complete"))
         optimizer = run_optimizer(run)
         _check_optimizer(path, optimizer["optimizer"], optimizer["optimizer_settings"])
-        return cls(path, _scenario(run.get("scenario") or {}, path.name), int(run.get("record_every") or 1),
+        return cls(path, recorded_scenario(run.get("scenario") or {}, path.name), int(run.get("record_every") or 1),
                    int(final["iteration"]), complete,
                    {k: str(run.get(f"{k}_version", "")) for k in ("psoviz", "numpy", "python")},
                    optimizer["optimizer"])
@@ -140,22 +141,6 @@ def _check_optimizer(path: Path, name: str, settings: Any) -> None:
     if known["settings"] != settings:
         raise RecordingError(f"{path}: recorded by optimizer {name!r} with settings {shown(settings)}, but "
                              f"{name!r} here has {shown(known['settings'])}: it would not continue the same run")
-
-
-def _scenario(data: Mapping[str, Any], source: str) -> Scenario:
-    """The Scenario a recording's ``Scenario.to_dict()`` JSON stands for."""
-    try:
-        return Scenario(
-            name=data["name"], width=float(data["width"]), height=float(data["height"]),
-            start=tuple(map(float, data["start"])), goal=tuple(map(float, data["goal"])),
-            obstacles=tuple(Obstacle(tuple(map(float, o["center"])), tuple(map(float, o["size"])))
-                            for o in data["obstacles"]),
-            clearance=float(data["clearance"]), pso=PSOSettings(**data["pso"]),
-            description=data.get("description", ""), source=source,
-        )
-    except (KeyError, TypeError, ValueError) as exc:
-        raise RecordingError(f"{source}: the recorded scenario cannot be read back "
-                             f"({type(exc).__name__}: {str(exc)[:100]})") from None
 
 
 def parse_sets(assignments: Sequence[str], source: str) -> dict[str, Any]:
