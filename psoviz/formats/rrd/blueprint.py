@@ -12,6 +12,7 @@ from typing import Any, Sequence
 
 from ...errors import InputError
 from . import schema
+from .figure import alone
 from .recording_info import RecordingInfo
 
 __all__ = ["VIEWS", "blueprint", "camera_3d", "cost_range", "default_blueprint", "is_view", "view_name"]
@@ -105,14 +106,7 @@ def blueprint(view: str, info: RecordingInfo) -> Any:
         )
     else:
         raise InputError(f"unknown view {view!r}: expected one of {', '.join(VIEWS)}")
-    return rrb.Blueprint(
-        part,
-        rrb.BlueprintPanel(state="hidden"),
-        rrb.SelectionPanel(state="hidden"),
-        rrb.TimePanel(state="hidden", play_state="following"),
-        rrb.TopPanel(state="hidden"),
-        auto_views=False,
-    )
+    return alone(part)
 
 
 def _comparison_figure(view: str, info: RecordingInfo) -> Any:

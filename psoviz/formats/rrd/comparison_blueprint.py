@@ -12,6 +12,7 @@ from typing import Any, Iterable, Sequence
 
 from ...errors import InputError
 from . import schema
+from .figure import alone
 
 __all__ = ["COMPARISON_VIEWS", "comparison_blueprint", "comparison_figure", "contender_color", "contenders_in"]
 
@@ -140,7 +141,6 @@ def comparison_blueprint(names: Sequence[str], width: float, height: float,
 def comparison_figure(view: str, names: Sequence[str], width: float, height: float,
                       cost_range: tuple[float, float] | None, *, fork: bool, view_name: str) -> Any:
     """A blueprint of one view alone and no panels: ``paths``, ``costs`` or ``swarm:<name>``."""
-    import rerun.blueprint as rrb
 
     if view == "paths":
         part = paths_view(names, width, height, view_name=view_name, titlebar=False)
@@ -151,11 +151,4 @@ def comparison_figure(view: str, names: Sequence[str], width: float, height: flo
         part = swarm_view(name, list(names).index(name), width, height, view_name=view_name, titlebar=False)
     else:
         raise InputError(f"unknown comparison view {view!r}: expected paths, costs or swarm:<contender>")
-    return rrb.Blueprint(
-        part,
-        rrb.BlueprintPanel(state="hidden"),
-        rrb.SelectionPanel(state="hidden"),
-        rrb.TimePanel(state="hidden", play_state="following"),
-        rrb.TopPanel(state="hidden"),
-        auto_views=False,
-    )
+    return alone(part)
