@@ -20,7 +20,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-from dataclasses import dataclass, fields, replace
+from dataclasses import asdict, dataclass, fields, replace
 from itertools import groupby
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
@@ -32,7 +32,7 @@ from .cost import make_cost
 from .errors import InputError, RecordingError
 from .events import EventKind
 from .optimizers import describe, resolve
-from .optimizers.base import Optimizer, Problem
+from .optimizers.base import Optimizer, Problem, iteration_limit
 from .planner import Observer, Result, plan, versions
 from .run import RunOutcome
 from .scenario import PSOSettings, Scenario
@@ -72,6 +72,9 @@ class Parent:
     complete: bool
     recorded_versions: dict[str, str]
     optimizer: str = "psoviz"  # the recorded optimizer's name, one psoviz.optimizers resolves
+    # A fork's earlier settings, oldest first: (the last iteration they made, the PSO settings as in
+    # a file). The iterations after the last entry were made with ``scenario``'s own.
+    history: tuple[tuple[int, dict[str, Any]], ...] = ()
 
     @classmethod
     def open(cls, path: str | os.PathLike[str]) -> "Parent":
@@ -94,12 +97,28 @@ class Parent:
             if final is None:
                 raise RecordingError(f"{path}: the recording has no {S.TOPIC_SUMMARY} message: it was not finished")
             complete = recording.metadata().get("complete") == "true" and bool(final.get("complete"))
+            history = _history(recording.metadata(S.MCAP_RESUME_METADATA).get("history", "[]"), path)
         optimizer = run_optimizer(run)
         _check_optimizer(path, optimizer["optimizer"], optimizer["optimizer_settings"])
         return cls(path, recorded_scenario(run.get("scenario") or {}, path.name), int(run.get("record_every") or 1),
                    int(final["iteration"]), complete,
                    {k: str(run.get(f"{k}_version", "")) for k in ("psoviz", "numpy", "python")},
-                   optimizer["optimizer"])
+                   optimizer["optimizer"], history)
+
+    def history_until(self, at: int, changes: Mapping[str, Any]) -> list[tuple[int, dict[str, Any]]]:
+        """The history of a run resumed here at ``at`` with ``changes``: the settings that made its
+        iterations up to ``at`` (this recording's), then this one's later history, changed."""
+        kept = [(last, settings) for last, settings in self.history if last < at]
+        later = [(last, asdict(replace(PSOSettings(**settings), **changes)))
+                 for last, settings in self.history if last >= at]
+        return [*kept, (at, asdict(self.settings_before(at))), *later]
+
+    def settings_before(self, iteration: int) -> PSOSettings:
+        """The settings the step that made ``iteration`` ran with (a fork's parent's, before its fork)."""
+        for last, settings in self.history:
+            if iteration <= last:
+                return PSOSettings(**settings)
+        return self.scenario.pso
 
     def driver(self) -> Optimizer:
         """The optimizer that made the recording, which continues it."""
@@ -127,6 +146,14 @@ class Parent:
         changed = {f.name: getattr(scenario.pso, f.name) for f in fields(PSOSettings)
                    if getattr(scenario.pso, f.name) != getattr(self.scenario.pso, f.name)}
         return scenario, changed
+
+
+def _history(text: str, path: Path) -> tuple[tuple[int, dict[str, Any]], ...]:
+    """The ``history`` of a ``psoviz.resume`` record: ``[[last iteration, PSO settings], ...]``."""
+    try:
+        return tuple((int(last), dict(settings)) for last, settings in json.loads(text))
+    except (TypeError, ValueError) as exc:
+        raise RecordingError(f"{path}: damaged psoviz.resume metadata: history ({exc})") from None
 
 
 def _check_optimizer(path: Path, name: str, settings: Any) -> None:
@@ -166,7 +193,8 @@ def recorded_states(parent: Parent, at: int, rho: float | None = None) -> Iterat
     """The parent's states 0..``at``, each with the generator's state after it, as :func:`plan` resumes them.
 
     Recorded iterations are restored from the file; the ones between are stepped from the one
-    before with the parent's settings. The last state is unmarked (no stop reason): the resumed
+    before with the settings that made them (a fork's parent's before its fork, see
+    :meth:`Parent.settings_before`). The last state is unmarked (no stop reason): the resumed
     run decides again whether it stops there. ``rho``: the GCPSO radius to give that last state.
     """
     from .formats.mcap import schema as S
@@ -174,7 +202,14 @@ def recorded_states(parent: Parent, at: int, rho: float | None = None) -> Iterat
     from .formats.mcap.state import restore_state
 
     driver = parent.driver()
-    problem = Problem(scenario=parent.scenario, cost=make_cost(parent.scenario), bounds=parent.scenario.free_box())
+    cost, bounds = make_cost(parent.scenario), parent.scenario.free_box()
+    problems: dict[PSOSettings, Problem] = {}
+
+    def problem_for(settings: PSOSettings) -> Problem:
+        if settings not in problems:
+            problems[settings] = Problem(scenario=replace(parent.scenario, pso=settings), cost=cost, bounds=bounds)
+        return problems[settings]
+
     rng, state = np.random.default_rng(), None
     with open_mcap(parent.path) as recording:
         records = recording.records([S.TOPIC_SWARM, S.TOPIC_GBEST, S.TOPIC_STATE])
@@ -193,12 +228,19 @@ def recorded_states(parent: Parent, at: int, rho: float | None = None) -> Iterat
             elif state is None:
                 raise RecordingError(f"{parent.path}: the recording does not start with a recorded swarm")
             else:
-                state = driver.step(problem, state, rng)
+                state = driver.step(problem_for(parent.settings_before(iteration)), state, rng)
+                state = _forked_radius(parent, state, bounds)
             if iteration == at:
-                state = _unmarked(state, rho, problem.bounds)
+                state = _unmarked(state, rho, bounds)
             yield state, rng.bit_generator.state
     if state is None or state.iteration != at:
         raise RecordingError(f"{parent.path}: the recording ends before iteration {at}")
+
+
+def _forked_radius(parent: Parent, state: pso.SwarmState, bounds: np.ndarray) -> pso.SwarmState:
+    """A replayed state at an earlier fork that changed rho: its radius restarted there, as it was."""
+    before, after = parent.settings_before(state.iteration), parent.settings_before(state.iteration + 1)
+    return _unmarked(state, after.rho, bounds) if before.rho != after.rho else state
 
 
 def _unmarked(state: pso.SwarmState, rho: float | None, bounds: np.ndarray) -> pso.SwarmState:
@@ -230,8 +272,41 @@ def resume(
 def _continue(parent: Parent, at: int, scenario: Scenario, changed: Mapping[str, Any],
               observers: Iterable[Any]) -> Result:
     rho = scenario.pso.rho if "rho" in changed else None
-    return plan(scenario, observers=observers, optimizer=parent.driver(),
+    return plan(scenario, observers=observers, optimizer=_AsRecorded(parent, changed),
                 resume_from=recorded_states(parent, at, rho))
+
+
+class _AsRecorded:
+    """The recording's optimizer, each step with the settings that made that iteration in the
+    recording (a fork's parent's before its fork), ``changes`` on top: resumed before a fork's
+    own fork point, the run goes on as the fork ran."""
+
+    def __init__(self, parent: Parent, changes: Mapping[str, Any]):
+        self.driver, self.parent, self.changes = parent.driver(), parent, dict(changes)
+        self.name = self.driver.name
+        self._problems: dict[PSOSettings, Problem] = {}
+
+    def settings(self) -> dict[str, Any]:
+        return self.driver.settings()
+
+    def initialize(self, problem: Problem, rng: np.random.Generator) -> pso.SwarmState:
+        raise RecordingError("a resumed run starts from its recorded states")  # plan is given them
+
+    def settings_before(self, iteration: int) -> PSOSettings:
+        return replace(self.parent.settings_before(iteration), **self.changes)
+
+    def step(self, problem: Problem, state: pso.SwarmState, rng: np.random.Generator) -> pso.SwarmState:
+        settings = self.settings_before(state.iteration + 1)
+        if settings not in self._problems:
+            # A Problem of its own: its caches are per settings.
+            self._problems[settings] = Problem(scenario=replace(problem.scenario, pso=settings), cost=problem.cost,
+                                               bounds=problem.bounds)
+        stepped = self.driver.step(self._problems[settings], state, rng)
+        following = self.settings_before(stepped.iteration + 1)
+        return _unmarked(stepped, following.rho, problem.bounds) if following.rho != settings.rho else stepped
+
+    def stop_reason(self, problem: Problem, state: pso.SwarmState) -> str | None:
+        return getattr(self.driver, "stop_reason", iteration_limit)(problem, state)
 
 
 def resume_run(
@@ -279,4 +354,5 @@ def _lineage(parent: Parent, at: int, changed: Mapping[str, Any], out_dir: Path)
         "restored_from": str(parent.restored_from(at)),
         "changes": json.dumps(dict(changed), sort_keys=True),
         "forked": "true" if changed else "false",
+        "history": json.dumps([list(entry) for entry in parent.history_until(at, changed)], sort_keys=True),
     }

@@ -12,7 +12,7 @@ import pytest
 from click.testing import CliRunner
 
 import psoviz
-from helpers import small_scenario
+from helpers import ROOT, small_scenario
 from psoviz.cli import main
 from psoviz.formats import diff_recordings
 from psoviz.formats.mcap import schema as S
@@ -77,11 +77,14 @@ def test_a_fork_with_another_c2_differs_first_after_the_iteration_it_resumed_at(
     assert f"{fork.name} resumed {parents[1].name} (the other file) at iteration {MERGE}, with {{\"c2\": 2.0}}" in report.text()
     with open_mcap(fork) as recording:
         lineage = recording.metadata(S.MCAP_RESUME_METADATA)
+    history = json.loads(lineage.pop("history"))
     assert lineage == {
         "parent": os.path.relpath(parents[1], tmp_path), "parent_file": "three_obstacles.mcap",
         "parent_scenario": "three_obstacles", "parent_seed": "0", "iteration": str(MERGE),
         "restored_from": str(MERGE), "changes": '{"c2": 2.0}', "forked": "true",
     }
+    # Iterations 1..MERGE were made with the parent's settings: what a resume of the fork replays them with.
+    assert history == [[MERGE, dataclasses.asdict(small_scenario(PARTICLES, ITERATIONS).pso)]]
     assert parents[1].read_bytes() == parent_bytes
 
 
@@ -284,3 +287,25 @@ def test_a_run_resumes_with_the_optimizer_that_recorded_it(tmp_path: Path, optim
     assert resumed.optimizer["name"] == optimizer
     assert resumed.path_length == parent.path_length
     _same_run(tmp_path / "parent.mcap", tmp_path / "resumed.mcap")
+
+
+@pytest.mark.parametrize("change", ["pso.c2=2.5", "pso.rho=0.3"])
+def test_a_thinned_fork_resumes_as_it_ran_before_and_after_its_fork(tmp_path: Path, change: str) -> None:
+    # Iterations between recorded ones are stepped again: up to the fork with the parent's
+    # settings, after it with the fork's (a rho change restarts the radius at the fork).
+    runner = CliRunner()
+    scenario = ROOT / "scenarios" / "three_obstacles.yaml"
+    assert runner.invoke(main, ["run", str(scenario), "--iterations", "30", "--particles", "20", "--record-every", "5",
+                                "--no-rrd", "--out", str(tmp_path), "-q"]).exit_code == 0
+    parent = tmp_path / "three_obstacles.mcap"
+    assert runner.invoke(main, ["resume", str(parent), "--at", "7", "--set", change, "--no-rrd", "-q"]).exit_code == 0
+    (fork,) = tmp_path.glob("three_obstacles-at7-*.mcap")
+    for at in (3, 8, 13):  # before the fork, just after it, and later
+        assert runner.invoke(main, ["resume", str(fork), "--at", str(at), "--no-rrd", "-q"]).exit_code == 0
+        (again,) = tmp_path.glob(f"{fork.stem}-at{at}.mcap")
+        _same_run(fork, again)
+    # A fork of the fork before the first fork: up to 3 as the parent ran, then its own settings.
+    assert runner.invoke(main, ["resume", str(fork), "--at", "3", "--set", "pso.c1=1.7", "--no-rrd", "-q"]).exit_code == 0
+    (second,) = tmp_path.glob(f"{fork.stem}-at3-*.mcap")
+    assert runner.invoke(main, ["resume", str(second), "--at", "9", "--no-rrd", "-q"]).exit_code == 0
+    _same_run(second, tmp_path / f"{second.stem}-at9.mcap")
