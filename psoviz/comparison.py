@@ -169,6 +169,9 @@ def compare_optimizers(
     seeds = list(seeds)
     if not seeds:
         raise InputError("--seeds: expected at least one seed")
+    twice = [seed for i, seed in enumerate(seeds) if seed in seeds[:i]]
+    if twice:
+        raise InputError(f"--seeds: seed {twice[0]} given twice")
     optimum = optimum_for(problem)
     if not optimum.reachable:
         raise UnreachableGoalError(f"{problem.name}: the goal cannot be reached: no collision-free path exists "
@@ -198,7 +201,6 @@ def compare_optimizers(
                              rows=summarize(runs, optimizers), recording=rrd, mcaps=list(mcaps.values()))
 
 
-RESUME_METADATA = "psoviz.resume"  # a resumed run's metadata record (psoviz resume): parent, iteration, changes
 
 
 def fork_point(a: Path, b: Path, report: Any = None) -> tuple[int | None, str]:
@@ -207,12 +209,14 @@ def fork_point(a: Path, b: Path, report: Any = None) -> tuple[int | None, str]:
     :class:`~psoviz.formats.compare.DiffReport` of the two, computed if not given)."""
     from .formats.mcap.diff import diff_mcap
     from .formats.mcap.reader import McapRecording
+    from .formats.mcap.schema import MCAP_RESUME_METADATA
 
-    for path in (b, a):
+    for path, other in ((b, a), (a, b)):
         with McapRecording(path) as recording:
-            lineage = recording.metadata(RESUME_METADATA)
+            lineage = recording.metadata(MCAP_RESUME_METADATA)
         at = str(lineage.get("iteration", ""))
-        if at.isascii() and at.isdigit():
+        # Only a lineage that names the other file: a fork of some other run parts from this one elsewhere.
+        if at.isascii() and at.isdigit() and lineage.get("parent_file") == Path(other).name:
             changes = lineage.get("changes", "")
             return int(at), f"resumed at {at}" + (f" with {changes}" if changes not in ("", "{}") else "")
     report = report if report is not None else diff_mcap(a, b)

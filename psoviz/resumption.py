@@ -10,8 +10,8 @@ The scenario and settings come from the recording's ``/psoviz/run`` message (no 
 recorded iteration up to ``at`` is restored from the file (:mod:`psoviz.formats.mcap.state`);
 one between recorded iterations (``--record-every``) is stepped from the one before with the
 recording's own settings and generator state, so those iterations are replayed as they ran.
-From ``at`` on, PSO steps with the changed settings. Unchanged, the new recording is the
-parent's byte for byte. (The module is not named ``resume``: ``import psoviz.resume`` would
+From ``at`` on, PSO steps with the changed settings. Unchanged, the new recording holds the
+parent's messages byte for byte (``psoviz diff`` exits 0); only its ``psoviz.resume`` metadata is added. (The module is not named ``resume``: ``import psoviz.resume`` would
 put the module where ``psoviz.resume``, the function, is.)
 """
 

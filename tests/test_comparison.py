@@ -218,6 +218,7 @@ def test_summarize_counts_only_collision_free_runs_in_the_gap():
     (["--optimizers", "psoviz,psoviz"], "given twice"),
     (["--seeds", "3-x"], "--seeds: expected a range"),
     (["--seeds", "-1"], "--seeds"),
+    (["--seeds", "0,1,0"], "--seeds: seed 0 given twice"),
 ])
 def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, args, words):
     result = CliRunner().invoke(main, ["compare", str(THREE), "--out", str(tmp_path / "out"), *args])
@@ -382,3 +383,15 @@ def test_an_optimizer_whose_extra_is_missing_is_one_line_exit_2(tmp_path, monkey
     assert result.exit_code == 2
     assert "pip install 'psoviz[pyswarms]'" in result.stderr and len(result.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "out").exists()
+
+
+def test_a_resumed_fork_is_marked_where_it_was_resumed_and_only_beside_its_parent(parent_and_fork, tmp_path):
+    from psoviz.comparison import fork_point
+    from psoviz.resumption import resume_run
+
+    out = parent_and_fork
+    fork = resume_run(out / "parent.mcap", 5, changes={"c2": 2.5}, out_dir=tmp_path, rrd=False).recordings[0]
+    assert fork_point(out / "parent.mcap", fork) == (5, 'resumed at 5 with {"c2": 2.5}')
+    # Beside a run it was not resumed from, its lineage says nothing: the first divergence does.
+    at, why = fork_point(out / "fork.mcap", fork)
+    assert why.startswith("first divergence") and at is not None

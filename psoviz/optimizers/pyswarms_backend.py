@@ -33,7 +33,7 @@ from typing import Any, Iterator, NamedTuple
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, RecordingError
 from ..pso import SwarmState
 from .base import Problem, iteration_limit
 from .states import first_state, next_state
@@ -160,8 +160,9 @@ class PyswarmsPSO:
         swarm.current_cost = terms.total
         swarm.pbest_pos, swarm.pbest_cost = parts.compute_pbest(swarm)  # eq. (1), which next_state applies too
         state = next_state(problem, state, positions, swarm.velocity, inertia=self.options["w"], terms=terms)
-        if not np.array_equal(state.pbest_costs, swarm.pbest_cost):
-            raise AssertionError("pyswarms' personal bests and psoviz's disagree")  # a change in pyswarms
+        if not np.array_equal(state.pbest_costs, swarm.pbest_cost):  # a change in pyswarms' compute_pbest
+            raise RecordingError(f"{self.name}: pyswarms {_pyswarms_version()}'s personal bests and psoviz's "
+                                 f"disagree at iteration {state.iteration}: a pyswarms psoviz was not made for")
         return state
 
     def stop_reason(self, problem: Problem, state: SwarmState) -> str | None:
