@@ -31,8 +31,34 @@ def _interrupted() -> NoReturn:
     os._exit(EXIT_INTERRUPTED)
 
 
+def deliver_lost_interrupts() -> None:
+    """Make an interrupt that Python cannot raise where it lands raise a moment later instead.
+
+    A Ctrl-C or SIGTERM that arrives while a weakref callback runs (importlib's module locks
+    use them, so any import) raises KeyboardInterrupt inside the callback, where Python prints
+    "Exception ignored in ..." with a traceback and drops it: the run would go on. The hook
+    raises it again a millisecond later (a SIGALRM), where the program is by then; raised in
+    the hook itself, it would be dropped the same way.
+    """
+    original = sys.unraisablehook
+
+    def again(signum: int, frame: Any) -> None:
+        signal.signal(signal.SIGALRM, signal.SIG_DFL)
+        raise KeyboardInterrupt
+
+    def hook(unraisable: Any) -> None:
+        if unraisable.exc_type is not None and issubclass(unraisable.exc_type, KeyboardInterrupt):
+            signal.signal(signal.SIGALRM, again)
+            signal.setitimer(signal.ITIMER_REAL, 0.001)
+        else:
+            original(unraisable)
+
+    sys.unraisablehook = hook
+
+
 def main() -> None:
     """Run the ``psoviz`` command line with ``sys.argv``."""
+    deliver_lost_interrupts()
     signal.signal(signal.SIGTERM, _terminate_as_interrupt)
     try:
         from .cli import main as command_line

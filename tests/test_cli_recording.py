@@ -126,7 +126,13 @@ def test_a_signal_mid_run_leaves_both_files_readable_and_marked_interrupted(tmp_
     deadline = time.monotonic() + 60
     while not (out.is_dir() and list(out.glob("three_obstacles.mcap.*.partial"))) and time.monotonic() < deadline:
         time.sleep(0.1)
-    time.sleep(1.0)  # let it run some iterations
+    # Iterations under way: the MCAP has written a chunk (a first compiled run may compile for ~15 s first).
+    partial = next(out.glob("three_obstacles.mcap.*.partial"))
+    opened = partial.stat().st_size
+    deadline = time.monotonic() + 90
+    while partial.stat().st_size == opened and time.monotonic() < deadline:
+        time.sleep(0.1)
+    time.sleep(0.5)
     process.send_signal(signum)
     stdout, stderr = process.communicate(timeout=60)
     assert process.returncode == 130, stderr

@@ -6,6 +6,7 @@ import os
 import signal
 import socket
 import subprocess
+import textwrap
 import sys
 import time
 from pathlib import Path
@@ -168,3 +169,24 @@ def test_a_signal_while_the_files_are_closed_waits_for_them_and_leaves_them_whol
         psoviz.plan(small_scenario(10, 5), observers=[SignalsAtClose(), McapRecorder(path)])
     assert recording_info(path)["complete"] is True  # the recorder after it still finished its file
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.mcap"]
+
+
+def test_an_interrupt_python_would_drop_in_a_weakref_callback_is_raised_a_moment_later():
+    # importlib's module locks run weakref callbacks: a signal landing in one (a Ctrl-C or SIGTERM
+    # during any import) raises KeyboardInterrupt where Python prints "Exception ignored" and drops it.
+    program = textwrap.dedent("""
+        import time, weakref
+        from psoviz import launch
+        launch.deliver_lost_interrupts()
+        class Thing: pass
+        def callback(ref): raise KeyboardInterrupt
+        thing = Thing(); ref = weakref.ref(thing, callback)
+        try:
+            del thing
+            time.sleep(5)
+            print("lost")
+        except KeyboardInterrupt:
+            print("delivered")
+    """)
+    done = subprocess.run([sys.executable, "-c", program], capture_output=True, text=True, timeout=60)
+    assert (done.stdout, done.stderr) == ("delivered\n", "")
