@@ -27,7 +27,10 @@ def _psoviz(*args: str) -> subprocess.Popen:
 def _children(pid: int) -> list[int]:
     found: list[int] = []
     for task in Path(f"/proc/{pid}/task").iterdir():
-        found += [int(c) for c in (task / "children").read_text().split()]
+        try:
+            found += [int(c) for c in (task / "children").read_text().split()]
+        except FileNotFoundError:  # a thread that ended while we looked: it has no children now
+            pass
     return found
 
 
