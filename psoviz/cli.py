@@ -17,10 +17,10 @@ import click
 
 from ._version import __version__
 from .errors import InputError, NoPathError, PsovizError
+from .interrupts import EXIT_INTERRUPTED
 from .optimizers.registry import BUILTIN_NAMES as OPTIMIZERS
 from .text import printable
 
-EXIT_INTERRUPTED = 130
 
 # Existence (and being a file) is checked by the loader, whose message names the file the psoviz way.
 scenario_file = click.Path(path_type=Path)

@@ -33,19 +33,14 @@ from .scenario import Scenario
 from .scenario_yaml import load_scenario
 
 __all__ = ["ComparisonOutcome", "ContenderRun", "compare_optimizers", "compare_recordings", "fork_point",
-           "known_optimizers", "table", "parse_optimizers", "summarize"]
-
-def known_optimizers() -> tuple[str, ...]:
-    """The optimizer names ``--optimizers`` accepts: the built-in ones and any registered."""
-    return names()
-
+           "table", "parse_optimizers", "summarize"]
 
 def parse_optimizers(text: str) -> list[str]:
     """``"psoviz,paper"`` -> the names, checked: known, installed, each once."""
     chosen = [part.strip() for part in str(text).split(",")]
     if not chosen or any(not n for n in chosen):
         raise InputError(f"--optimizers: expected names separated by commas like psoviz,paper, got {text!r}")
-    known = known_optimizers()
+    known = names()  # the built-in ones and any registered
     for name in chosen:
         if name not in known:
             raise InputError(f"--optimizers: unknown optimizer {name!r}: expected one of {', '.join(known)}")
@@ -55,10 +50,6 @@ def parse_optimizers(text: str) -> list[str]:
         raise InputError(f"--optimizers: {twice!r} given twice")
     return chosen
 
-
-def _plan(scenario: Scenario, optimizer: str, seed: int, observers: Sequence[Observer], optimum: Any) -> Result:
-    """One run of one optimizer: the one place that picks the optimizer."""
-    return plan(scenario, seed=seed, observers=observers, optimum=optimum, optimizer=optimizer)
 
 
 @dataclass(frozen=True)
@@ -187,7 +178,7 @@ def compare_optimizers(
                 sinks: list[Observer] = [McapRecorder(mcaps[name, seed], record_every=record_every)]
                 if seed == seeds[0]:
                     sinks.append(view.contender(name, record_every=record_every))
-                run = ContenderRun(name, seed, _plan(problem, name, seed, sinks, optimum), mcaps[name, seed])
+                run = ContenderRun(name, seed, plan(problem, seed=seed, observers=sinks, optimum=optimum, optimizer=name), mcaps[name, seed])
                 runs.append(run)
                 if progress is not None:
                     progress(run, len(runs), total)

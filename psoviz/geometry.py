@@ -247,7 +247,8 @@ def seam_lines(rects: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return lines[0], lines[1]
 
 
-def seam_length(a: np.ndarray, b: np.ndarray, rects: np.ndarray, box: np.ndarray | None = None) -> np.ndarray:
+def seam_length(a: np.ndarray, b: np.ndarray, rects: np.ndarray, box: np.ndarray | None = None,
+                lines: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Length of axis-parallel segments running along a seam between rectangles.
 
     A segment on the shared edge of two touching obstacles is inside neither
@@ -257,7 +258,8 @@ def seam_length(a: np.ndarray, b: np.ndarray, rects: np.ndarray, box: np.ndarray
     border and an obstacle flush with it either. Exact for any layout: the
     segment is split at every rectangle edge and each piece counts when it is
     covered from both sides but lies in no open interior (that length is
-    :func:`interior_length`'s). ``a``, ``b``: ``(..., 2)``; returns ``(...)``.
+    :func:`interior_length`'s). ``a``, ``b``: ``(..., 2)``; returns ``(...)``. ``lines``: the
+    rectangles' :func:`seam_lines` (with ``box``: including its frame), when the caller has them.
     """
     a, b = _segments(a, b)
     shape = a.shape[:-1]
@@ -268,7 +270,7 @@ def seam_length(a: np.ndarray, b: np.ndarray, rects: np.ndarray, box: np.ndarray
     out = np.zeros(a.shape[0])
     if rects.shape[0] < 2:
         return out.reshape(shape)
-    lines = seam_lines(rects)
+    lines = seam_lines(rects) if lines is None else lines
     for along in (0, 1):
         across = 1 - along
         # Candidates first (usually none): axis-parallel segments on a line a seam can lie on.

@@ -14,7 +14,9 @@ import signal
 import threading
 from typing import Any, Iterator
 
-__all__ = ["HeldInterrupts", "sigterm_as_interrupt", "signals_deferred"]
+__all__ = ["EXIT_INTERRUPTED", "HeldInterrupts", "sigterm_as_interrupt", "signals_deferred"]
+
+EXIT_INTERRUPTED = 130  # the exit code of an interrupted command: 128 + SIGINT, as shells report Ctrl-C
 
 _HELD_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 

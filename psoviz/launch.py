@@ -15,7 +15,7 @@ import signal
 import sys
 from typing import Any, NoReturn
 
-EXIT_INTERRUPTED = 130
+from .interrupts import EXIT_INTERRUPTED  # light: signal, threading
 
 
 def _terminate_as_interrupt(signum: int, frame: Any) -> None:

@@ -144,8 +144,3 @@ def write_atomically(path: str | os.PathLike[str], data: bytes) -> Path:
         raise
     return path
 
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask

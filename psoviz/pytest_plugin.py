@@ -102,6 +102,8 @@ class GoldenRecorder:
             os.close(handle)
             try:
                 result = record_mcap(scenario, partial, seed=seed, compression=GOLDEN_COMPRESSION)
+                if result.interrupted:  # a golden of half a run would fail every later comparison
+                    raise KeyboardInterrupt
                 os.replace(partial, target)
             finally:
                 Path(partial).unlink(missing_ok=True)

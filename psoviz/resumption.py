@@ -29,7 +29,7 @@ import numpy as np
 
 from . import pso
 from .cost import make_cost
-from .errors import InputError, RecordingError
+from .errors import InputError, PsovizError, RecordingError
 from .events import EventKind
 from .optimizers import describe, resolve
 from .optimizers.base import Optimizer, Problem, iteration_limit
@@ -74,7 +74,7 @@ class Parent:
     optimizer: str = "psoviz"  # the recorded optimizer's name, one psoviz.optimizers resolves
     # A fork's earlier settings, oldest first: (the last iteration they made, the PSO settings as in
     # a file). The iterations after the last entry were made with ``scenario``'s own.
-    history: tuple[tuple[int, dict[str, Any]], ...] = ()
+    history: tuple[tuple[int, PSOSettings], ...] = ()
 
     @classmethod
     def open(cls, path: str | os.PathLike[str]) -> "Parent":
@@ -108,16 +108,15 @@ class Parent:
     def history_until(self, at: int, changes: Mapping[str, Any]) -> list[tuple[int, dict[str, Any]]]:
         """The history of a run resumed here at ``at`` with ``changes``: the settings that made its
         iterations up to ``at`` (this recording's), then this one's later history, changed."""
-        kept = [(last, settings) for last, settings in self.history if last < at]
-        later = [(last, asdict(replace(PSOSettings(**settings), **changes)))
-                 for last, settings in self.history if last >= at]
+        kept = [(last, asdict(settings)) for last, settings in self.history if last < at]
+        later = [(last, asdict(replace(settings, **changes))) for last, settings in self.history if last >= at]
         return [*kept, (at, asdict(self.settings_before(at))), *later]
 
     def settings_before(self, iteration: int) -> PSOSettings:
         """The settings the step that made ``iteration`` ran with (a fork's parent's, before its fork)."""
         for last, settings in self.history:
             if iteration <= last:
-                return PSOSettings(**settings)
+                return settings
         return self.scenario.pso
 
     def driver(self) -> Optimizer:
@@ -148,11 +147,11 @@ class Parent:
         return scenario, changed
 
 
-def _history(text: str, path: Path) -> tuple[tuple[int, dict[str, Any]], ...]:
+def _history(text: str, path: Path) -> tuple[tuple[int, PSOSettings], ...]:
     """The ``history`` of a ``psoviz.resume`` record: ``[[last iteration, PSO settings], ...]``."""
     try:
-        return tuple((int(last), dict(settings)) for last, settings in json.loads(text))
-    except (TypeError, ValueError) as exc:
+        return tuple((int(last), PSOSettings(**settings)) for last, settings in json.loads(text))
+    except (TypeError, ValueError, PsovizError) as exc:
         raise RecordingError(f"{path}: damaged psoviz.resume metadata: history ({exc})") from None
 
 
@@ -201,15 +200,9 @@ def recorded_states(parent: Parent, at: int, rho: float | None = None) -> Iterat
     from .formats.mcap.reader import open_mcap
     from .formats.mcap.state import restore_state
 
-    driver = parent.driver()
-    cost, bounds = make_cost(parent.scenario), parent.scenario.free_box()
-    problems: dict[PSOSettings, Problem] = {}
-
-    def problem_for(settings: PSOSettings) -> Problem:
-        if settings not in problems:
-            problems[settings] = Problem(scenario=replace(parent.scenario, pso=settings), cost=cost, bounds=bounds)
-        return problems[settings]
-
+    replay = _AsRecorded(parent, {})  # as the recording ran: the settings that made each iteration
+    bounds = parent.scenario.free_box()
+    problem = Problem(scenario=parent.scenario, cost=make_cost(parent.scenario), bounds=bounds)
     rng, state = np.random.default_rng(), None
     with open_mcap(parent.path) as recording:
         records = recording.records([S.TOPIC_SWARM, S.TOPIC_GBEST, S.TOPIC_STATE])
@@ -228,19 +221,12 @@ def recorded_states(parent: Parent, at: int, rho: float | None = None) -> Iterat
             elif state is None:
                 raise RecordingError(f"{parent.path}: the recording does not start with a recorded swarm")
             else:
-                state = driver.step(problem_for(parent.settings_before(iteration)), state, rng)
-                state = _forked_radius(parent, state, bounds)
+                state = replay.step(problem, state, rng)
             if iteration == at:
                 state = _unmarked(state, rho, bounds)
             yield state, rng.bit_generator.state
     if state is None or state.iteration != at:
         raise RecordingError(f"{parent.path}: the recording ends before iteration {at}")
-
-
-def _forked_radius(parent: Parent, state: pso.SwarmState, bounds: np.ndarray) -> pso.SwarmState:
-    """A replayed state at an earlier fork that changed rho: its radius restarted there, as it was."""
-    before, after = parent.settings_before(state.iteration), parent.settings_before(state.iteration + 1)
-    return _unmarked(state, after.rho, bounds) if before.rho != after.rho else state
 
 
 def _unmarked(state: pso.SwarmState, rho: float | None, bounds: np.ndarray) -> pso.SwarmState:
@@ -284,6 +270,7 @@ class _AsRecorded:
     def __init__(self, parent: Parent, changes: Mapping[str, Any]):
         self.driver, self.parent, self.changes = parent.driver(), parent, dict(changes)
         self.name = self.driver.name
+        self._settings: dict[PSOSettings, PSOSettings] = {}  # recorded -> with the changes, built (and checked) once
         self._problems: dict[PSOSettings, Problem] = {}
 
     def settings(self) -> dict[str, Any]:
@@ -293,7 +280,10 @@ class _AsRecorded:
         raise RecordingError("a resumed run starts from its recorded states")  # plan is given them
 
     def settings_before(self, iteration: int) -> PSOSettings:
-        return replace(self.parent.settings_before(iteration), **self.changes)
+        recorded = self.parent.settings_before(iteration)
+        if recorded not in self._settings:
+            self._settings[recorded] = replace(recorded, **self.changes) if self.changes else recorded
+        return self._settings[recorded]
 
     def step(self, problem: Problem, state: pso.SwarmState, rng: np.random.Generator) -> pso.SwarmState:
         settings = self.settings_before(state.iteration + 1)

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import psoviz
+from psoviz import pso
 from psoviz.cost import PathCost, continuous
 from psoviz.geometry import interior_length, seam_length
 from helpers import small_scenario
@@ -122,6 +123,7 @@ def test_a_run_is_the_same_with_the_compiled_cost_and_with_numpy(monkeypatch: py
     compiled = states(scenario)
     monkeypatch.setattr(continuous, "COMPILED_FROM", 10**30)
     monkeypatch.setattr(continuous, "_KERNELS", "psoviz.cost.not_loaded")
+    monkeypatch.setattr(pso, "_COST_KERNELS", "not loaded")  # the move in numpy too (the kernels are loaded)
     assert states(scenario) == compiled
 
 
@@ -146,7 +148,7 @@ def test_a_new_process_loads_numba_only_for_a_large_problem(particles: int, load
 
 @pytest.mark.parametrize(("gcpso", "subswarms"), [(True, 1), (False, 1), (True, 4), (False, 3)])
 def test_the_compiled_move_gives_numpy_s_bits(monkeypatch: pytest.MonkeyPatch, gcpso: bool, subswarms: int) -> None:
-    from psoviz import pso
+
 
     scenario = small_scenario(300, 50, "trap", gcpso=gcpso, subswarms=subswarms)
     settings, box = scenario.pso, scenario.free_box()
@@ -191,9 +193,8 @@ def test_segments_a_few_ulps_short_of_an_obstacle_get_the_numpy_bits() -> None:
 
 
 @pytest.mark.parametrize(("gcpso", "subswarms"), [(True, 1), (False, 1), (True, 4), (False, 3)])
-def test_the_compiled_iteration_gives_numpy_s_state(gcpso: bool, subswarms: int) -> None:
-    from psoviz import pso
-
+def test_the_compiled_iteration_gives_numpy_s_state(gcpso: bool, subswarms: int,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
     scenario = small_scenario(300, 50, "trap", gcpso=gcpso, subswarms=subswarms)
     settings, box = scenario.pso, scenario.free_box()
     numpy_cost, compiled_cost = PathCost(scenario, compiled=False), PathCost(scenario, compiled=True)
@@ -204,8 +205,10 @@ def test_the_compiled_iteration_gives_numpy_s_state(gcpso: bool, subswarms: int)
                     pbest_positions=rng.uniform(box[:2] - 3, box[2:] + 3, state.positions.shape),
                     pbest_costs=np.where(rng.random(300) < 0.3, state.pbest_costs.min(), state.pbest_costs))
     for _ in range(3):
-        states = [pso.step(state, settings, cost, box, np.random.default_rng(state.iteration))
-                  for cost in (numpy_cost, compiled_cost)]
+        with monkeypatch.context() as numpy_only:  # the move in numpy too (compiled_cost loaded the kernels)
+            numpy_only.setattr(pso, "_COST_KERNELS", "not loaded")
+            states = [pso.step(state, settings, numpy_cost, box, np.random.default_rng(state.iteration))]
+        states.append(pso.step(state, settings, compiled_cost, box, np.random.default_rng(state.iteration)))
         for field in ("positions", "velocities", "costs", "pbest_positions", "pbest_costs", "pbest_lengths",
                       "pbest_collision_free", "subswarm"):
             np.testing.assert_array_equal(getattr(states[1], field), getattr(states[0], field), err_msg=field)

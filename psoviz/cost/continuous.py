@@ -145,7 +145,7 @@ class PathCost:
         if self.seams:
             # Along a seam between touching obstacles or an obstacle and the border: inside
             # their union though in no open interior.
-            inside = inside + seam_length(a, b, self.walls).sum(axis=-1)
+            inside = inside + seam_length(a, b, self.walls, lines=self.lines).sum(axis=-1)
         outside = outside_length(a, b, self.box).sum(axis=-1)
         return self._terms(lengths.sum(axis=-1), inside, depth, outside)
 

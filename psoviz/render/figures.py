@@ -65,7 +65,7 @@ def _swarms(recording: Path, info: RecordingInfo, size: tuple[int, int], iterati
             timeout: float) -> bytes:
     """The contenders' swarms side by side: one shot of each, ``size`` split between them, joined."""
     Image = pillow("the swarms side by side")
-    names = info.comparison.contenders if info.comparison is not None else ()
+    names = info.comparison.contenders  # "swarms" is a view of comparison recordings only
     width = max(64, size[0] // max(1, len(names)))
     shots = []
     for name in names:

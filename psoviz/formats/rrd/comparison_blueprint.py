@@ -8,13 +8,13 @@ side by side. :func:`comparison_figure` holds one of those views alone for a pic
 
 from __future__ import annotations
 
-from typing import Any, Iterable, Sequence
+from typing import Any, Sequence
 
 from ...errors import InputError
 from . import schema
 from .figure import alone
 
-__all__ = ["COMPARISON_VIEWS", "comparison_blueprint", "comparison_figure", "contender_color", "contenders_in"]
+__all__ = ["COMPARISON_VIEWS", "comparison_blueprint", "comparison_figure", "contender_color"]
 
 COMPARISON_VIEWS = ("paths", "costs", "swarms")
 # Contender colours: apart from the optimum's blue, the start's green and the goal's magenta.
@@ -26,16 +26,6 @@ _PALETTE = (
 
 def contender_color(index: int) -> tuple[int, int, int, int]:
     return _PALETTE[index % len(_PALETTE)]
-
-
-def contenders_in(entities: Iterable[str]) -> list[str]:
-    """The contenders of a comparison recording, from its entity paths, in recorded order.
-
-    The order is the summary's ``contenders`` field when given (see ``ComparisonRecorder``);
-    entity paths alone give the names sorted.
-    """
-    prefix = f"/{schema.CONTENDERS}/"
-    return sorted({e[len(prefix):].split("/", 1)[0] for e in entities if e.startswith(prefix)})
 
 
 def _root(name: str) -> str:
