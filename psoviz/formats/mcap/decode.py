@@ -11,8 +11,8 @@ message bytes: decoding a whole swarm costs a few array headers, not a Python fl
 value (the standard ``mcap_protobuf`` decoder builds Protobuf objects, then a Python float
 per value; tests/test_diff.py checks that both read the same). Measured on a 2-core
 machine, reading the 1001 ``/psoviz/swarm`` messages of a 1000 particles x 1000
-iterations file (benchmarks/bench_diff.py's): median of 3, 1.46 s with this decoder,
-1.88 s with ``mcap_protobuf``; much of either is LZ4 decompression.
+iterations file (the one benchmarks/bench_diff.py writes), once, by hand: median of 3,
+1.46 s with this decoder, 1.88 s with ``mcap_protobuf``; much of either is LZ4 decompression.
 """
 
 from __future__ import annotations

@@ -158,8 +158,8 @@ class McapRecording:
         """Decompress every chunk and check its CRC; the number of chunks, or a RecordingError.
 
         ``info`` reads only the index and the first and last chunks, which cannot tell a
-        damaged chunk in the middle. Records are not parsed: about 0.1 s for 100 MB of lz4
-        chunks (see docs/recording-format.md).
+        damaged chunk in the middle. Records are not parsed (docs/recording-format.md gives a
+        one-off timing).
         """
         from mcap.records import Chunk
         from mcap.data_stream import ReadDataStream
