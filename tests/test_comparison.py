@@ -128,6 +128,8 @@ def test_a_replayed_mcap_hands_observers_the_states_the_planner_handed_out(tmp_p
             (b.gbest_index, b.rho, b.inertia, b.successes, b.failures, b.stall)
         assert [str(e) for e in a.events] == [str(e) for e in b.events]
         assert [e.kind for e in a.events] == [e.kind for e in b.events]
+        np.testing.assert_array_equal(a.subswarm, b.subswarm)  # the islands, from /psoviz/state
+        assert a.refinements == b.refinements
     assert replayed[-1].stop_reason == planned[-1].stop_reason == "iteration limit"
     assert (again.path_length, again.iterations, again.collision_free) == \
         (result.path_length, result.iterations, result.collision_free)

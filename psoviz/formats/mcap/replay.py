@@ -4,13 +4,13 @@ Example::
 
     result = replay("run.mcap", [RerunRecorder(Path("again.rrd"))])
 
-What a recorder receives is rebuilt from the file, exactly: positions, velocities, costs and
-their terms, personal and global bests, rho, the GCPSO counters, the stall counter and the
-events; the collision-free verdicts (not recorded) are the path cost's own on the recorded
-positions. Only the iterations recorded with the whole swarm are played (all of them by
-default; with ``--record-every N`` every N-th and the last). The sub-swarm assignment is not
-in the file: every particle is shown in island 0. Used by ``psoviz diff --view`` to put two
-recordings, a parent and its fork, into one comparison recording.
+What a recorder receives is the state the file holds, exactly (:func:`.state.restore_state`
+of ``/psoviz/swarm``, ``/psoviz/gbest`` and ``/psoviz/state``: sub-swarms, verdicts, events
+and all). A file from before ``/psoviz/state`` is rebuilt from the other two: the verdicts are
+the path cost's own on the recorded positions, the events come back from their text, and every
+particle is in island 0. Only the iterations recorded with the whole swarm are played (all of
+them by default; with ``--record-every N`` every N-th and the last). Used by ``psoviz diff
+--view`` to put two recordings, a parent and its fork, into one comparison recording.
 """
 
 from __future__ import annotations
@@ -29,10 +29,12 @@ from ...reference import Optimum
 from ...scenario import Obstacle, PSOSettings, Scenario
 from . import schema as S
 from .reader import McapRecording
+from .state import restore_state
 
 __all__ = ["recorded_scenario", "replay", "run_info"]
 
-_TOPICS = (S.TOPIC_SWARM, S.TOPIC_GBEST, S.TOPIC_EVENTS)
+_TOPICS = (S.TOPIC_SWARM, S.TOPIC_GBEST, S.TOPIC_STATE, S.TOPIC_EVENTS)
+_FOUND_AS = {S.TOPIC_SWARM: "swarm", S.TOPIC_GBEST: "gbest", S.TOPIC_STATE: "state"}
 
 
 def run_info(recording: McapRecording) -> RunInfo:
@@ -135,7 +137,7 @@ def _states(recording: McapRecording, info: RunInfo) -> Iterator[SwarmState]:
             if event is not None:
                 found["events"].append(event)
         else:
-            found["swarm" if record.topic == S.TOPIC_SWARM else "gbest"] = record.data
+            found[_FOUND_AS[record.topic]] = record.data
     if "swarm" in found:
         yield _state(info, found)
 
@@ -155,6 +157,8 @@ def _state(info: RunInfo, found: dict[str, Any]) -> SwarmState:
     iteration = int(swarm["iteration"])
     if gbest is None:
         raise RecordingError(f"iteration {iteration}: a swarm without its /psoviz/gbest message")
+    if "state" in found:
+        return restore_state(swarm, gbest, found["state"], str(info.scenario.source or "recording"))[0]
     positions = np.asarray(swarm["positions"], dtype=float)
     pbest = np.asarray(swarm["pbest_positions"], dtype=float)
     terms = swarm["terms"]
