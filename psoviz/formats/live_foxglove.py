@@ -156,9 +156,7 @@ class FoxgloveServer(McapRecorder):
     def _finish_live(self, result: Result) -> None:
         """What the file gets at close: the last state (if owed), the summary, the closing event."""
         final = result.final_state
-        small, swarm = self._iterations.owed(final)
-        if small or swarm:
-            self._write(final, whole=True)
+        self._write_owed(final)
         enc, i = self._enc, final.iteration
         self._add(S.TOPIC_EVENTS, i, enc.log(i, closing_event(result)))
         self._add(S.TOPIC_SUMMARY, i, enc.summary(result, self._iterations.whole))  # last: a client's cue

@@ -229,13 +229,9 @@ class McapRecorder:
         finally:
             self._writer = None
 
-    def _finish(self, result: Result) -> None:
-        """The last state (if not written yet), the summary, the metadata; then rename."""
-        enc, writer = self._enc, self._writer
-        if enc is None or writer is None:
-            raise RecordingError(f"recording {self.path} is not open")
-        final = result.final_state
-        i = final.iteration
+    def _write_owed(self, final: SwarmState) -> None:
+        """The run's last state, as much of it as is not written yet (a thinned or interrupted run's)."""
+        enc, i = self._enc, final.iteration
         small, swarm = self._iterations.owed(final)
         if small:
             self._generator = self._generator_state() if self._generator_state is not None else None
@@ -246,6 +242,15 @@ class McapRecorder:
                              (S.TOPIC_STATE, enc.state(final, self._generator)),
                              (S.TOPIC_POINTS, enc.points_parts(final)),
                              *self._scenes(final)])
+
+    def _finish(self, result: Result) -> None:
+        """The last state (if not written yet), the summary, the metadata; then rename."""
+        enc, writer = self._enc, self._writer
+        if enc is None or writer is None:
+            raise RecordingError(f"recording {self.path} is not open")
+        final = result.final_state
+        i = final.iteration
+        self._write_owed(final)
         closing = closing_event(result)
         self._add(S.TOPIC_SUMMARY, i, enc.summary(result, self._iterations.whole))
         self._add(S.TOPIC_EVENTS, i, enc.log(i, closing))
