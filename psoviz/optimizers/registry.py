@@ -17,7 +17,8 @@ from typing import Any, Callable
 from ..errors import InputError
 from ..text import shown
 
-__all__ = ["BUILTIN_NAMES", "DEFAULT", "default_description", "describe", "names", "register", "resolve"]
+__all__ = ["BUILTIN_NAMES", "DEFAULT", "default_description", "describe", "names", "recorded_settings", "register",
+           "resolve"]
 
 DEFAULT = "psoviz"
 # name -> (module of psoviz.optimizers, factory in it, its arguments)
@@ -69,6 +70,17 @@ def resolve(optimizer: Any = None, where: str = "optimizer") -> Any:
             raise InputError(f"{where}: expected one of {', '.join(names())}, got {shown(optimizer)}")
         return _checked(made, f"{where} {optimizer!r}")
     return _checked(optimizer, where)
+
+
+def recorded_settings(text: str | None) -> Any:
+    """An optimizer's settings from the JSON a recording holds: ``{}`` when there is none (files from
+    before recordings named their optimizer were psoviz's planner's), the text itself if not JSON."""
+    if not text:
+        return {}
+    try:
+        return json.loads(text)
+    except ValueError:
+        return text  # shown as written
 
 
 def default_description() -> dict[str, Any]:

@@ -21,7 +21,6 @@ one line naming the path.
 
 from __future__ import annotations
 
-import json
 import os
 import struct
 import zlib
@@ -29,6 +28,7 @@ from pathlib import Path
 from typing import Any, BinaryIO, Iterable, Iterator, NamedTuple
 
 from ...errors import RecordingError, unreadable
+from ...optimizers.registry import DEFAULT, recorded_settings
 from ..failures import short_reason
 from . import schema as S
 from .decode import ProtoTypes, psoviz_layout
@@ -264,12 +264,8 @@ def run_optimizer(run: dict[str, Any]) -> dict[str, Any]:
 
     Recordings from before Run had these fields were all made by psoviz's own planner.
     """
-    settings = run.get("optimizer_settings_json") or "{}"
-    try:
-        parsed = json.loads(settings)
-    except ValueError:
-        parsed = settings  # shown as written
-    return {"optimizer": run.get("optimizer") or "psoviz", "optimizer_settings": parsed}
+    return {"optimizer": run.get("optimizer") or DEFAULT,
+            "optimizer_settings": recorded_settings(run.get("optimizer_settings_json"))}
 
 
 def mcap_info(path: str | os.PathLike[str]) -> dict[str, Any]:

@@ -21,6 +21,7 @@ from typing import Any, Iterator
 import numpy as np
 
 from ...errors import RecordingError
+from ...optimizers.registry import DEFAULT
 from . import schema
 from ..failures import failure, first_line
 from .reader import open_rrd, scenario_document
@@ -55,7 +56,7 @@ class RrdColumns:
         if not self.status:
             raise failure(path, f"a Rerun recording, but not a psoviz one (no {schema.RUN_STATUS} status)")
         # Compared, not only shown: another optimizer is another run (and files without one were psoviz's).
-        self.status.setdefault("optimizer", "psoviz")
+        self.status.setdefault("optimizer", DEFAULT)
         self.status.setdefault("optimizer_settings", "{}")
         self.metadata: dict[str, Any] = {k: self.status.get(k) for k in METADATA_FIELDS}
         scenario = scenario_document(self._store, path)

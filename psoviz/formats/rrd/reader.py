@@ -12,7 +12,6 @@ Example::
 
 from __future__ import annotations
 
-import json
 import os
 import re
 import warnings
@@ -23,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from ...errors import RecordingError
+from ...optimizers.registry import DEFAULT, recorded_settings
 from ..failures import failure, first_line
 from . import schema
 from .framing import Framing, check_framing
@@ -147,7 +147,7 @@ def _status_from(store: Any, path: Path) -> dict[str, Any]:
             if values and values[-1]:
                 status[field] = values[-1][0]
     if status:  # recordings from before runs named their optimizer were psoviz's planner's
-        status.setdefault("optimizer", "psoviz")
+        status.setdefault("optimizer", DEFAULT)
         status.setdefault("optimizer_settings", "{}")
     return status
 
@@ -184,7 +184,7 @@ def recorded_optimizer(path: str | Path) -> dict[str, Any] | None:
     names, settings = column("name"), column("settings")
     if not names or not names[-1]:
         return None
-    return {"name": names[-1][0], "settings": _settings(settings[-1][0] if settings and settings[-1] else None)}
+    return {"name": names[-1][0], "settings": recorded_settings(settings[-1][0] if settings and settings[-1] else None)}
 
 
 def scalar_series(path: str | Path, metric: str) -> dict[int, float]:
@@ -292,16 +292,6 @@ def _entity_rows(path: Path, reader: Any) -> dict[str, dict[str, Any]]:
     return dict(sorted(entities.items()))
 
 
-def _settings(text: str | None) -> Any:
-    """An optimizer's settings from their recorded JSON (None when not recorded; the text if not JSON)."""
-    if text is None:
-        return None
-    try:
-        return json.loads(text)
-    except ValueError:
-        return text
-
-
 def rrd_info(path: str | Path) -> dict[str, Any]:
     """What a psoviz recording holds: run, status, final gbest, entities, size.
 
@@ -340,7 +330,7 @@ def rrd_info(path: str | Path) -> dict[str, Any]:
         "complete": state == schema.STATUS_COMPLETE,
         "stop_reason": status.get("stop_reason"),
         "optimizer": status.get("optimizer"),
-        "optimizer_settings": _settings(status.get("optimizer_settings")),
+        "optimizer_settings": recorded_settings(status.get("optimizer_settings")),
         "iterations": status.get("iterations", last),
         "iterations_recorded": entities.get(schema.SWARM_PATHS, {}).get("rows", 0),
         "gbest_cost": costs[last] if last is not None else None,
