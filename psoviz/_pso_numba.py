@@ -13,22 +13,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ._numba_support import JIT
+from ._numba_support import JIT, maximum, minimum
 from .cost._continuous_numba import path_terms
-
-
-@njit(**JIT)
-def _maximum(a, b):
-    """np.maximum, NaN propagating, as selects rather than branches (measured 15-20 % off the move)."""
-    larger = a if a >= b else b
-    return a + b if (a != a) | (b != b) else larger
-
-
-@njit(**JIT)
-def _minimum(a, b):
-    """np.minimum, the same way."""
-    smaller = a if a <= b else b
-    return a + b if (a != a) | (b != b) else smaller
 
 
 @njit(**JIT)
@@ -55,9 +41,9 @@ def move(x, v, pbest, social, r1, r2, r3, tau, rho, omega, c1, c2, low, high, lo
                 w = (pf[p, i] - xi) + omega * vi + rho * (1.0 - 2.0 * r3f[i])
             else:  # eq. (3)
                 w = omega * vi + (c1 * r1f[p, i]) * (pf[p, i] - xi) + (c2 * r2f[p, i]) * (sf[sp, i] - xi)
-            w = _minimum(_maximum(w, bounds[0, i]), bounds[1, i])
+            w = minimum(maximum(w, bounds[0, i]), bounds[1, i])
             moved = xi + w  # eq. (4)
-            at = _minimum(_maximum(moved, bounds[2, i]), bounds[3, i])
+            at = minimum(maximum(moved, bounds[2, i]), bounds[3, i])
             at_row[p, i] = at
             speed_row[p, i] = 0.0 if at != moved else w
 
