@@ -211,16 +211,17 @@ def outside_length(a: np.ndarray, b: np.ndarray, box: np.ndarray) -> np.ndarray:
     return np.maximum(length * (1.0 - inside), 0.0)
 
 
-def border_frame(box: np.ndarray) -> np.ndarray:
+def border_frame(box: np.ndarray, thickness: float | None = None) -> np.ndarray:
     """The outside of the closed box ``(4,)`` as four overlapping rectangles ``(4, 4)``.
 
     The outside of the world is one more obstacle for the seam rule: an obstacle flush with the
     border leaves a zero-width seam between them that a path must not run along. The pieces
     overlap at the corners so that they leave no seams among themselves; any thickness would
     do (only their inner edges meet the world), the box's extent keeps them in scale.
+    ``thickness``: thicker, for points outside the box that must still fall inside the frame.
     """
     x0, y0, x1, y1 = (float(v) for v in box)
-    t = max(x1 - x0, y1 - y0, 1.0)
+    t = max(x1 - x0, y1 - y0, 1.0) if thickness is None else float(thickness)
     return np.array([
         [x0 - t, y0 - t, x0, y1 + t],  # left
         [x1, y0 - t, x1 + t, y1 + t],  # right

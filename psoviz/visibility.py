@@ -45,23 +45,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .geometry import CONTACT_TOLERANCE
+from .geometry import CONTACT_TOLERANCE, border_frame
 
-__all__ = ["shortest_path", "visibility_graph", "visibility_nodes", "world_slabs"]
+__all__ = ["shortest_path", "visibility_graph", "visibility_nodes"]
 
 OCCLUSION_RINGS = 2  # the occlusion cull looks at obstacles within this many grid cells of a node
-
-
-def world_slabs(box: np.ndarray, margin: float) -> np.ndarray:
-    """The outside of the closed ``box`` as four rectangles overlapping at the corners: (4, 4)."""
-    x0, y0, x1, y1 = (float(v) for v in box)
-    m = float(margin)
-    return np.array([
-        [x0 - m, y0 - m, x0, y1 + m],  # left
-        [x1, y0 - m, x1 + m, y1 + m],  # right
-        [x0 - m, y0 - m, x1 + m, y0],  # bottom
-        [x0 - m, y1, x1 + m, y1 + m],  # top
-    ])
 
 
 def visibility_nodes(rects: np.ndarray, box: np.ndarray, start, goal) -> tuple[np.ndarray, np.ndarray]:
@@ -224,7 +212,7 @@ def _edges(rects: np.ndarray, box: np.ndarray, nodes: np.ndarray, kind: np.ndarr
 
     (grid, cell_start, cell_items), occlusion = prepared or _prepare(rects, box, cull)
     extent = np.abs(np.concatenate([rects.reshape(-1), box, nodes.reshape(-1)])).max()
-    slabs = world_slabs(box, 2.0 * extent + 1.0)
+    slabs = border_frame(box, 2.0 * extent + 1.0)
     outside = np.any((nodes < box[:2]) | (nodes > box[2:]), axis=1)
     in_box = bool(cull and not outside.any())
     if cull:
