@@ -24,11 +24,11 @@ from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 from .cost import make_cost
-from .errors import InputError, RecordingError, UnreachableGoalError
+from .errors import InputError, RecordingError
 from .optimizers import names, resolve
 from .outputs import check_outputs, file_stem
 from .planner import Observer, Result, RunInfo, plan, versions
-from .reference import optimum_for
+from .reference import reachable_optimum
 from .scenario import Scenario
 from .scenario_yaml import load_scenario
 
@@ -163,10 +163,7 @@ def compare_optimizers(
     twice = [seed for i, seed in enumerate(seeds) if seed in seeds[:i]]
     if twice:
         raise InputError(f"--seeds: seed {twice[0]} given twice")
-    optimum = optimum_for(problem)
-    if not optimum.reachable:
-        raise UnreachableGoalError(f"{problem.name}: the goal cannot be reached: no collision-free path exists "
-                                   f"({optimum.method})", problem.name)
+    optimum = reachable_optimum(problem)
     rrd, mcaps = _files(Path(out_dir), file_stem(problem.name), optimizers, seeds)
     scene = RunInfo(scenario=problem.with_pso(seed=seeds[0]), seed=seeds[0], optimum=optimum,
                     cost=make_cost(problem), versions=versions())

@@ -16,11 +16,13 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from .errors import UnreachableGoalError
 from .geometry import CONTACT_TOLERANCE, interior_length, outside_length, seam_length
 from .grid import blocked_cells
 from .scenario import Scenario
 
-__all__ = ["Optimum", "numpy_visibility_optimum", "visibility_optimum", "grid_optimum", "optimum_for"]
+__all__ = ["Optimum", "numpy_visibility_optimum", "visibility_optimum", "grid_optimum", "optimum_for",
+           "reachable_optimum"]
 
 
 @dataclass(frozen=True)
@@ -145,3 +147,13 @@ def optimum_for(scenario: Scenario) -> Optimum:
     if scenario.pso.mode == "cells":
         return grid_optimum(scenario)
     return visibility_optimum(scenario)
+
+
+def reachable_optimum(scenario: Scenario, where: str | None = None) -> Optimum:
+    """:func:`optimum_for`, or :class:`~psoviz.errors.UnreachableGoalError` naming ``where``
+    (default: the scenario's name) when no collision-free path exists at all."""
+    optimum = optimum_for(scenario)
+    if not optimum.reachable:
+        raise UnreachableGoalError(f"{where or scenario.name}: the goal cannot be reached: no collision-free path "
+                                   f"exists ({optimum.method})", scenario.name)
+    return optimum

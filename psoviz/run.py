@@ -14,14 +14,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
-from .errors import InputError, UnreachableGoalError
+from .errors import InputError
 from .interrupts import sigterm_as_interrupt
 from .outputs import file_stem
 from .text import printable
 from .optimizers import resolve
 from .planner import Observer, Result, plan
 from .pso import SwarmState
-from .reference import optimum_for
+from .reference import reachable_optimum
 from .scenario import Scenario
 from .scenario_yaml import load_scenario
 
@@ -109,11 +109,7 @@ def run_scenario(
         problem = load_scenario(scenario, overrides=sets)
     problem = problem.with_pso(**dict(overrides or {}))
     driver = resolve(optimizer)  # an unknown or uninstalled optimizer is refused before anything is recorded
-    optimum = optimum_for(problem)
-    if not optimum.reachable:
-        where = Path(scenario).name if not isinstance(scenario, Scenario) else problem.name
-        raise UnreachableGoalError(
-            f"{where}: the goal cannot be reached: no collision-free path exists ({optimum.method})", problem.name)
+    optimum = reachable_optimum(problem, Path(scenario).name if not isinstance(scenario, Scenario) else None)
 
     notes = []
     stem = file_stem(problem.name)
