@@ -53,7 +53,8 @@ from .geometry import segment_lengths
 from .refinement import obstacle_corners, refine
 from .scenario import PSOSettings
 
-__all__ = ["SwarmLimits", "SwarmState", "initialize", "leader_record", "mark_stopped", "personal_bests", "step", "stop_reason"]
+__all__ = ["SwarmLimits", "SwarmState", "initial_event", "initialize", "leader_record", "mark_stopped",
+           "personal_bests", "stall_after", "step", "stop_reason"]
 
 # Initialization, not tuned per scenario (see _random_paths):
 ONE_VIA_SHARE = 0.5  # share of particles detouring through one via point; the others through two
@@ -315,7 +316,7 @@ def initialize(
         gbest_index=gbest,
         inertia=settings.inertia(0), rho=settings.rho * float(_extent(bounds).max()),
         successes=0, failures=0, stall=0,
-        events=(Event(EventKind.INITIAL, f"initial gbest: particle {gbest}, cost {costs[gbest]:.6g}"),),
+        events=(initial_event(gbest, costs[gbest]),),
         subswarm=np.arange(settings.particles) % _subswarms(settings),
     )
 
@@ -358,7 +359,7 @@ def step(
         events.append(Event(EventKind.RESTART,
                             f"restart: {islands} sub-swarms without a collision-free path start again from fresh paths"))
     rho, rho_events = gcpso_radius(state.rho, successes, failures, settings)
-    stall = 0 if state.gbest_cost - float(bests.costs[bests.leader]) > settings.epsilon else state.stall + 1
+    stall = stall_after(state, float(bests.costs[bests.leader]), settings.epsilon)
     subswarm = state.subswarm
     events += rho_events
     if subswarms > 1 and state.iteration + 1 >= settings.merge_iteration:
@@ -614,6 +615,16 @@ def personal_bests(state: SwarmState, positions: np.ndarray, terms: CostTerms, c
         collision_free=np.where(improved, terms.collision_free, state.pbest_collision_free),
         leader=leader,
     )
+
+
+def initial_event(gbest: int, cost: float) -> Event:
+    """The event of iteration 0: who leads the initial swarm, at what cost."""
+    return Event(EventKind.INITIAL, f"initial gbest: particle {gbest}, cost {cost:.6g}")
+
+
+def stall_after(state: SwarmState, new_best: float, epsilon: float) -> int:
+    """The stall counter after ``state`` when the global best becomes ``new_best``: 0 on a gain above ``epsilon``."""
+    return 0 if state.gbest_cost - new_best > epsilon else state.stall + 1
 
 
 def leader_record(state: SwarmState, bests: Bests) -> tuple[int, int, list[Event]]:

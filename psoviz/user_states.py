@@ -29,7 +29,7 @@ import numpy as np
 from . import pso
 from .cost import SwarmCost
 from .errors import InputError
-from .events import Event, EventKind
+from .events import Event
 from .text import shown
 
 __all__ = ["RESERVED_NAMES", "UserSwarm"]
@@ -183,12 +183,9 @@ class UserSwarm:
         """GCPSO's consecutive successes and failures of the global best, its events, the stall count."""
         last = self.last
         if last is None:
-            tau = bests.leader
-            text = f"initial gbest: particle {tau}, cost {bests.costs[tau]:.6g}"
-            return 0, 0, [Event(EventKind.INITIAL, text)], 0
+            return 0, 0, [pso.initial_event(bests.leader, bests.costs[bests.leader])], 0
         successes, failures, events = pso.leader_record(last, bests)
-        improved = last.gbest_cost - float(bests.costs[bests.leader]) > self.epsilon
-        return successes, failures, events, 0 if improved else last.stall + 1
+        return successes, failures, events, pso.stall_after(last, float(bests.costs[bests.leader]), self.epsilon)
 
 
 def _shape(shape: tuple[int, ...]) -> str:

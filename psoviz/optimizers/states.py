@@ -18,7 +18,7 @@ import numpy as np
 from ..cost.base import CostTerms
 from ..errors import InputError
 from ..events import Event, EventKind
-from ..pso import SwarmState
+from ..pso import SwarmState, initial_event, stall_after
 from .base import Problem
 
 __all__ = ["first_state", "next_state"]
@@ -38,7 +38,7 @@ def first_state(
         pbest_positions=positions.copy(), pbest_costs=costs.copy(), pbest_lengths=terms.length.copy(),
         pbest_collision_free=terms.collision_free.copy(), gbest_index=gbest,
         inertia=float(inertia), rho=float("nan"), successes=0, failures=0, stall=0,
-        events=(Event(EventKind.INITIAL, f"initial gbest: particle {gbest}, cost {costs[gbest]:.6g}"),),
+        events=(initial_event(gbest, costs[gbest]),),
         subswarm=np.zeros(len(costs), dtype=np.int64),
     )
 
@@ -61,7 +61,7 @@ def next_state(
         events = (Event(EventKind.IMPROVED, f"gbest improved: particle {leader} leads, cost {old:.6g} -> {new:.6g}"),)
     else:
         successes, failures = 0, previous.failures + 1
-    stall = 0 if old - new > problem.settings.epsilon else previous.stall + 1
+    stall = stall_after(previous, new, problem.settings.epsilon)
     return SwarmState(
         iteration=previous.iteration + 1, positions=positions, velocities=velocities, costs=costs, terms=terms,
         pbest_positions=np.where(improved[:, None, None], positions, previous.pbest_positions),
